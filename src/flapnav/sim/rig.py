@@ -1,0 +1,187 @@
+"""The test stand: the paper's rig, simulated.
+
+The robot's torso is fixed (as on the 6-axis force/torque sensor) with its stroke plane at a
+set clearance over a ground plane, optionally beside a wall, and driven open loop with a
+pure cosine at a voltage amplitude for a number of wingbeats. Per wingbeat it records the
+mean lift (the aerodynamic force along the body's thrust axis: over a periodic wingbeat the
+wings' inertial loads on the sensor average to zero, so this is the sensor's cycle mean),
+the mean wing drag (the aerodynamic force opposing each wing's motion, both wings summed),
+both sensed bus currents and both stroke amplitudes.
+
+Walls (``wall_side``), with D the distance from the body's vertical axis to the wall face:
+``front`` / ``back``: a wall across the stroke at x = ±D that both wings strike at the end of
+their forward / backward sweep; ``front-left`` / ``back-left`` / ``front-right`` /
+``back-right``: the same face covering only that side (from the body's centre plane
+outward), so only that wing strikes, in that sweep; ``left`` / ``right``: a wall alongside
+at y = ±D, which the wing tip reaches near mid-stroke when D is inside its reach.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flapnav.flight.waveform import WingKinematics, wing_voltages
+from flapnav.frames import MotorCommand
+from flapnav.params import RobotParams
+from flapnav.sim.model import ExtraBox, StandMount
+from flapnav.sim.plant import Plant
+
+WALL_SIDES = (
+    "front",
+    "back",
+    "left",
+    "right",
+    "front-left",
+    "back-left",
+    "front-right",
+    "back-right",
+)
+WALL_THICKNESS_M = 0.01
+WALL_EXTENT_M = 0.4
+STAND_COLUMNS = (
+    "wingbeat",
+    "lift_n",
+    "wing_drag_n",
+    "current_left_a",
+    "current_right_a",
+    "stroke_amplitude_left_rad",
+    "stroke_amplitude_right_rad",
+)
+FAR_FIELD_HEIGHT_M = 0.5  # mount height when there is no ground
+
+
+@dataclass(frozen=True)
+class StandConfig:
+    """One stand experiment. ``clearance_chords`` None: no ground at all (far field)."""
+
+    voltage_v: float = 12.0
+    clearance_chords: float | None = 3.3
+    wingbeats: int = 60
+    wall_side: str | None = None
+    wall_distance_m: float = 0.06
+    frequency_hz: float | None = None  # default: the robot's flapping frequency
+    settle_wingbeats: int | None = None  # default: a third of the run, at most 20
+
+    def settle(self) -> int:
+        if self.settle_wingbeats is not None:
+            return self.settle_wingbeats
+        return min(20, self.wingbeats // 3)
+
+
+@dataclass
+class StandResult:
+    """Per-wingbeat rows (``STAND_COLUMNS``), their means after settling, one wingbeat's trace."""
+
+    config: StandConfig
+    rows: np.ndarray
+    summary: dict[str, float]
+    trace: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def wall_box(side: str, distance_m: float, height_m: float) -> ExtraBox:
+    """The wall of a stand experiment as a world box (see the module docstring)."""
+    if side not in WALL_SIDES:
+        raise ValueError(f"wall side must be one of {', '.join(WALL_SIDES)}, not {side!r}")
+    t, e = WALL_THICKNESS_M, WALL_EXTENT_M
+    offset = distance_m + 0.5 * t
+    if side in ("left", "right"):
+        y = offset if side == "left" else -offset
+        return ExtraBox((0.0, y, height_m), (e, t, e), f"wall_{side}")
+    x = offset if side.startswith("front") else -offset
+    if side in ("front", "back"):
+        return ExtraBox((x, 0.0, height_m), (t, e, e), f"wall_{side}")
+    y = 0.25 * e if side.endswith("left") else -0.25 * e
+    return ExtraBox((x, y, height_m), (t, 0.5 * e, e), f"wall_{side}")
+
+
+def stand_plant(config: StandConfig, params: RobotParams, rng: np.random.Generator) -> Plant:
+    """The robot mounted on the stand for ``config``."""
+    joints = params.joints
+    if config.clearance_chords is None:
+        z = FAR_FIELD_HEIGHT_M
+        floor = False
+    else:
+        z = config.clearance_chords * params.wing.mean_chord_m - joints.stroke_plane_height_m
+        floor = True
+    extra = ()
+    if config.wall_side is not None:
+        extra = (wall_box(config.wall_side, config.wall_distance_m, z),)
+    return Plant(
+        None, params, rng=rng, mount=StandMount((0.0, 0.0, z)), extra_boxes=extra, floor=floor
+    )
+
+
+def run_stand(
+    config: StandConfig, params: RobotParams | None = None, *, rng: np.random.Generator
+) -> StandResult:
+    """Drive the mounted robot open loop; per-wingbeat statistics and a one-wingbeat trace."""
+    params = params or RobotParams()
+    frequency = config.frequency_hz or params.sim.flap_frequency_hz
+    kinematics = WingKinematics(config.voltage_v)
+    with stand_plant(config, params, rng) as plant:
+        ticks_total = math.ceil(config.wingbeats / frequency / plant.tick_dt_s)
+        columns = {
+            name: np.zeros(ticks_total)
+            for name in (
+                "t_s",
+                "lift_n",
+                "drag_n",
+                "current_left_a",
+                "current_right_a",
+                "voltage_left_v",
+                "voltage_right_v",
+                "stroke_left_rad",
+                "stroke_right_rad",
+                "pitch_left_rad",
+                "pitch_right_rad",
+            )
+        }
+        index = plant.index
+        qpos = plant.data.qpos
+        for k in range(ticks_total):
+            t = plant.t_s
+            vl, vr = wing_voltages(t, frequency, kinematics)
+            plant.aero.reset_accumulators()
+            frame = plant.step(MotorCommand(vl, vr))
+            lift, drag_l, drag_r, steps = plant.aero.accumulated()
+            columns["t_s"][k] = t
+            columns["lift_n"][k] = lift / steps
+            columns["drag_n"][k] = (drag_l + drag_r) / steps
+            columns["current_left_a"][k] = frame.current_left_a
+            columns["current_right_a"][k] = frame.current_right_a
+            columns["voltage_left_v"][k] = vl
+            columns["voltage_right_v"][k] = vr
+            columns["stroke_left_rad"][k] = qpos[index.stroke_qpos[0]]
+            columns["stroke_right_rad"][k] = qpos[index.stroke_qpos[1]]
+            columns["pitch_left_rad"][k] = qpos[index.pitch_qpos[0]]
+            columns["pitch_right_rad"][k] = qpos[index.pitch_qpos[1]]
+    beat = np.floor(columns["t_s"] * frequency + 1e-9).astype(int)
+    rows = []
+    for w in range(config.wingbeats):
+        sel = beat == w
+        if not sel.any():
+            continue
+        sl, sr = columns["stroke_left_rad"][sel], columns["stroke_right_rad"][sel]
+        rows.append(
+            (
+                w,
+                columns["lift_n"][sel].mean(),
+                columns["drag_n"][sel].mean(),
+                columns["current_left_a"][sel].mean(),
+                columns["current_right_a"][sel].mean(),
+                0.5 * (sl.max() - sl.min()),
+                0.5 * (sr.max() - sr.min()),
+            )
+        )
+    table = np.array(rows)
+    settled = table[table[:, 0] >= config.settle()]
+    summary = {name: float(settled[:, i].mean()) for i, name in enumerate(STAND_COLUMNS)}
+    summary.pop("wingbeat")
+    summary["wingbeats_averaged"] = float(len(settled))
+    last = beat == config.wingbeats - 1
+    trace = {name: values[last] for name, values in columns.items()}
+    trace["phase"] = (trace["t_s"] * frequency) % 1.0
+    return StandResult(config, table, summary, trace)
