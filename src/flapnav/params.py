@@ -121,16 +121,18 @@ class GroundEffectParams:
     hence stroke load, hence motor current) by 1 − drag_reduction·b((h̃ − drag_trough) /
     drag_width), b(x) = exp(−x²/2), both tapered smoothly to nothing between
     ``fade_start_chords`` and ``fade_end_chords``. The paper's flights need the cycle-averaged
-    current at 2-2.3 c̄ to sit well below its 3.3 c̄ value (a 75 % dead-band), which the
-    literature's 10 % drag dip cannot give through the motor (≈ 0.25 elasticity):
-    ``drag_reduction`` is calibrated so the stand shows that signature (see README).
+    current at 2-2.3 c̄ to sit well below its 3.3 c̄ value; through this motor at resonance a
+    drag dip lowers the current only by raising the stroke amplitude (and so the lift): a 25 %
+    current drop would take a 35 % larger stroke. ``drag_reduction`` and ``lift_gain`` are
+    the largest pair for which the stand still shows the paper's lift peak at 3.3 c̄ and drag
+    trough at 2.3 c̄ (README, "Ground effect"), giving a current signature of a few per cent.
     """
 
     enabled: bool = True
     lift_gain: float = 0.20  # calibrated: lift peak at 3.3 c̄ despite the drag dip at 2.3 c̄
     lift_peak_chords: float = 3.3  # paper
-    lift_width_chords: float = 0.55
-    drag_reduction: float = 0.45  # calibrated: current signature of the paper's flights
+    lift_width_chords: float = 0.40
+    drag_reduction: float = 0.20  # calibrated: see below
     drag_trough_chords: float = 2.3  # paper
     drag_width_chords: float = 0.75
     fade_start_chords: float = 4.5
@@ -194,23 +196,24 @@ class CurrentSenseParams:
     """The sensed current: each driver's DC-bus current through its shunt, ADC-sampled.
 
     An H-bridge chops a supply bus of ``bus_voltage_v`` at duty d = V/V_bus; the bus current,
-    averaged over a PWM period by the sense filter, is d·i_armature (it goes negative while the
-    resonant wing returns energy). The shunt voltage is amplified and read by a 12-bit ADC
-    with a mid-scale offset (bidirectional). ``bus_voltage_v`` is calibrated so that the
-    cycle-averaged left current at 3.3 c̄, 12 V lands on the paper's fit (0.242 A); the
-    right channel's gain stands for the paper's left/right difference (its fits differ by
-    15-20 % at every voltage, a per-channel sensing or motor difference the paper does not
-    explain); see the README's table of chosen values.
+    averaged over a PWM period by the sense filter, is d·i_armature (negative while the
+    resonant wing returns energy). The driver's own supply current (``quiescent_*_a``) flows
+    through the same shunt. The shunt voltage is amplified and read by a 12-bit ADC with a
+    mid-scale offset (bidirectional). Chosen values (README, "The sensed current"): an 18 V
+    bus, the driver's ±18 V limit; quiescent currents calibrated so that the cycle-averaged
+    currents at 3.3 c̄, 12 V land on the paper's fits (0.242 A left, 0.205 A right) — the
+    paper's intercepts (0.062 A, 0.037 A) also say a constant current rides on each shunt,
+    larger on the left (there the logic supply shares the shunt).
     """
 
     bus_voltage_v: float = 18.0
+    quiescent_left_a: float = 0.054  # calibrated
+    quiescent_right_a: float = 0.017  # calibrated
     shunt_ohm: float = 0.4  # paper
-    amplifier_gain: float = 4.0
+    amplifier_gain: float = 4.0  # ±1.03 A full scale, 0.5 mA per LSB
     adc_bits: int = 12
     adc_reference_v: float = 3.3
     noise_rms_a: float = 2e-3  # lit §5: ~3 mA rms raw, ENOB ≈ 10
-    gain_left: float = 1.0
-    gain_right: float = 0.85
     sample_rate_hz: float = 2000.0  # paper
 
     @property
@@ -246,10 +249,22 @@ class MocapParams:
 
 @dataclass(frozen=True)
 class ContactParams:
-    """Wing/torso contact with world geometry (stiff: a wing strike must stop the stroke)."""
+    """Contacts of the robot with world geometry (MuJoCo soft constraints).
 
-    time_constant_s: float = 5e-4
-    damping_ratio: float = 1.0
+    Wings: stiff (a strike must stop the stroke within a few physics steps) but springy — the
+    real wings are flexible membranes that give and spring back, so a strike truncates the
+    stroke without killing the resonance (damping ratio 0.2: restitution ≈ 0.5). Landing gear
+    and torso: critically damped, a softer time constant for landings. Impedance (MuJoCo
+    solimp d0, d_width, width): with the default 0.9-0.95 a tenth of the motor's drive leaks
+    through the contact and the wing spears into the wall. World geoms carry a tiny
+    ``solmix`` so the robot part's parameters govern each contact.
+    """
+
+    wing_time_constant_s: float = 5e-4
+    wing_damping_ratio: float = 0.2
+    body_time_constant_s: float = 2e-3
+    body_damping_ratio: float = 1.0
+    impedance: Vec3 = (0.99, 0.999, 0.001)
     friction: float = 0.3
     margin_m: float = 0.0
 

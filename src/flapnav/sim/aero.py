@@ -7,7 +7,8 @@ chord (U_c) give the angle of attack α = atan2(|U_n|, |U_c|), evaluated at the 
 of pressure r_cp = R·r33/r22. The normal force integrates ½·ρ·c(r)·C_N(α)·|v(r)|² over the span
 in closed form through the planform's span moments; it acts against U_n at (r_cp, chordwise
 d_cp(α) behind the leading edge, weighted by the z_cp moments). A quadratic rotational damping
-moment acts about the span. Ground effect scales the force's component along the body thrust
+moment acts about the span. The motor's Coulomb friction (a smoothed tanh) is added here
+too. Ground effect scales the force's component along the body thrust
 axis (lift) and the rest (drag in the stroke plane) by factors of the clearance below the wing.
 
 `wing_force` is the pure kernel (tested on its own). `AeroCallback` installs it as MuJoCo's
@@ -48,10 +49,12 @@ F_LIFT_GAIN, F_LIFT_PEAK, F_LIFT_WIDTH = 25, 26, 27
 F_DRAG_RED, F_DRAG_TROUGH, F_DRAG_WIDTH = 28, 29, 30
 F_FADE_START, F_FADE_END = 31, 32
 F_AERO_ON, F_RD_ON = 33, 34
+F_FRICTION, F_FRICTION_RATE = 35, 36  # motor Coulomb friction at the hinge, N·m; smoothing rad/s
 F_OUT = 40  # per wing block of F_OUT_STRIDE: force(3) point(3) lift drag k_lift k_drag
 F_OUT_STRIDE = 10
 F_ACC = 60  # accumulators: lift_sum, drag_sum(2 wings), steps
-F_SIZE = 64
+F_SCRATCH = 64  # 7 × 3 working vectors of the callback (no allocation per step)
+F_SIZE = 88
 
 # --- int context layout (per plant) -----------------------------------------------------
 I_CVEL, I_SUBTREE_COM, I_XPOS, I_XMAT, I_CDOF, I_QFRC = 0, 1, 2, 3, 4, 5
@@ -60,10 +63,13 @@ I_TORSO, I_ROOT = 7, 8
 I_WING = 9  # 2 body ids
 I_NDOF = 11  # 2 counts
 I_NBODY, I_NV = 13, 14
-I_DOFS = 15  # 2 × MAX_DOFS
+I_QVEL = 15
+I_STROKE_DOF = 16  # 2
+I_DOFS = 18  # 2 × MAX_DOFS
 MAX_DOFS = 8
 I_SIZE = I_DOFS + 2 * MAX_DOFS
 
+FRICTION_SMOOTHING_RAD_S = 1.0  # tanh width of the smoothed Coulomb friction (stroke ~300 rad/s)
 MAX_PLANTS = 32
 _REGISTRY = np.zeros((MAX_PLANTS, 2), dtype=np.int64)  # (mjModel address, int ctx address)
 _REGISTRY_ADDRESS = int(_REGISTRY.ctypes.data)
@@ -210,20 +216,21 @@ def _apply(
     xmat: np.ndarray,
     cdof: np.ndarray,
     qfrc: np.ndarray,
+    qvel: np.ndarray,
 ) -> None:
-    """Both wings' aerodynamic wrenches added to ``qfrc`` (the passive generalised force)."""
+    """Both wings' aerodynamic wrenches and the motors' Coulomb friction added to ``qfrc``."""
     torso = ic[I_TORSO]
     root = ic[I_ROOT]
-    thrust = np.empty(3)
+    thrust = f[F_SCRATCH : F_SCRATCH + 3]
+    hinge = f[F_SCRATCH + 3 : F_SCRATCH + 6]
+    e_span = f[F_SCRATCH + 6 : F_SCRATCH + 9]
+    e_normal = f[F_SCRATCH + 9 : F_SCRATCH + 12]
+    e_chord = f[F_SCRATCH + 12 : F_SCRATCH + 15]
+    omega = f[F_SCRATCH + 15 : F_SCRATCH + 18]
+    v_air = f[F_SCRATCH + 18 : F_SCRATCH + 21]
     thrust[0] = xmat[torso, 2]
     thrust[1] = xmat[torso, 5]
     thrust[2] = xmat[torso, 8]
-    hinge = np.empty(3)
-    e_span = np.empty(3)
-    e_normal = np.empty(3)
-    e_chord = np.empty(3)
-    omega = np.empty(3)
-    v_air = np.empty(3)
     for w in range(2):
         body = ic[I_WING + w]
         side = 1.0 if w == 0 else -1.0
@@ -271,6 +278,9 @@ def _apply(
                 + cdof[dof, 4] * fy
                 + cdof[dof, 5] * fz
             )
+        # the motor's Coulomb friction, smoothed (a friction-loss constraint costs a solve)
+        dof = ic[I_STROKE_DOF + w]
+        qfrc[dof] -= f[F_FRICTION] * math.tanh(qvel[dof] / f[F_FRICTION_RATE])
     f[F_ACC + 3] += 1.0
 
 
@@ -293,6 +303,7 @@ def _passive(model, data):
                 carray(_as_pointer(ic[I_XMAT]), (nbody, 9), np.float64),
                 carray(_as_pointer(ic[I_CDOF]), (nv, 6), np.float64),
                 carray(_as_pointer(ic[I_QFRC]), (nv,), np.float64),
+                carray(_as_pointer(ic[I_QVEL]), (nv,), np.float64),
             )
             return
 
@@ -324,6 +335,9 @@ def pack_params(params: RobotParams) -> np.ndarray:
     f[F_FADE_START], f[F_FADE_END] = ge.fade_start_chords, ge.fade_end_chords
     f[F_AERO_ON] = 1.0 if terms.aerodynamics else 0.0
     f[F_RD_ON] = 1.0 if terms.rotational_damping and terms.aerodynamics else 0.0
+    motor = params.motor
+    f[F_FRICTION] = motor.gearbox_efficiency * motor.coulomb_friction_n_m * motor.gear_ratio
+    f[F_FRICTION_RATE] = FRICTION_SMOOTHING_RAD_S
     return f
 
 
@@ -350,6 +364,7 @@ class AeroCallback:
         params: RobotParams,
         torso_body: int,
         wing_bodies: tuple[int, int],
+        stroke_dofs: tuple[int, int],
     ) -> None:
         self._model, self._data = model, data
         self.fctx = pack_params(params)
@@ -361,6 +376,8 @@ class AeroCallback:
         ic[I_XMAT] = data.xmat.ctypes.data
         ic[I_CDOF] = data.cdof.ctypes.data
         ic[I_QFRC] = data.qfrc_passive.ctypes.data
+        ic[I_QVEL] = data.qvel.ctypes.data
+        ic[I_STROKE_DOF : I_STROKE_DOF + 2] = stroke_dofs
         ic[I_FCTX] = self.fctx.ctypes.data
         ic[I_TORSO] = torso_body
         ic[I_ROOT] = model.body_rootid[wing_bodies[0]]

@@ -8,8 +8,10 @@ Positive stroke angle sweeps the wing toward the head on both sides (left axis â
 
 Collision filtering: robot geoms have contype 2 / conaffinity 1, world geoms 1 / 2, so the
 robot touches the world and never itself (MuJoCo's parent-child filter does not cover a torso
-welded to the world on the test stand). Robot geoms sit in geom group 1 and world geoms in
-group 0, so rays against group 0 see only the world.
+welded to the world on the test stand). Robot collision geoms sit in geom group 1, visual-only
+parts in group 2 (no collisions) and world geoms in group 0, so rays against group 0 see
+only the world. The motor's Coulomb friction and the wing aerodynamics are not in the MJCF:
+the plant adds them each physics step through its compiled passive-force callback.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ WORLD_GROUP = 0
 ROBOT_GROUP = 1
 SIDES = ("left", "right")
 LANDING_CLEARANCE_M = 1e-4  # gap left under the landing ring at the start
+WORLD_SOLMIX = 1e-6  # world geoms defer to the robot part's contact parameters
 
 
 @dataclass(frozen=True)
@@ -82,13 +85,22 @@ def start_position_m(params: RobotParams, world: World) -> tuple[float, float, f
 
 
 def _world_geoms(
-    worldbody: ET.Element, world: World | None, extra: tuple[ExtraBox, ...], floor: bool
+    worldbody: ET.Element,
+    world: World | None,
+    extra: tuple[ExtraBox, ...],
+    floor: bool,
+    params: RobotParams,
 ) -> None:
+    contact = params.contact
     common = {
         "group": str(WORLD_GROUP),
         "contype": "1",
         "conaffinity": "2",
         "rgba": "0.75 0.72 0.65 1",
+        # MuJoCo mixes the two geoms' solref/solimp by solmix: the robot part's govern
+        "solmix": f"{WORLD_SOLMIX:g}",
+        "solref": _fmt((contact.body_time_constant_s, contact.body_damping_ratio)),
+        "solimp": _fmt(contact.impedance),
     }
     if (world is None and floor) or (world is not None and world.floor):
         ET.SubElement(
@@ -125,9 +137,25 @@ def _world_geoms(
 
 
 def _landing_gear(torso: ET.Element, params: RobotParams) -> None:
+    """The ring under the torso: one cylinder (the ring's convex hull) collides, capsules show.
+
+    A single convex geom keeps collision detection cheap every step; against the floor, steps
+    and walls it touches where the ring would.
+    """
     body = params.body
     radius = 0.5 * body.landing_ring_diameter_m
     z = body.landing_ring_height_m
+    tube = body.landing_ring_tube_radius_m
+    ET.SubElement(
+        torso,
+        "geom",
+        name="gear",
+        type="cylinder",
+        pos=_fmt((0.0, 0.0, z)),
+        size=_fmt((radius + tube, tube)),
+        rgba="0 0 0 0",
+        **{"class": "gear"},
+    )
     n = body.landing_ring_segments
     points = [
         (radius * math.cos(2 * math.pi * k / n), radius * math.sin(2 * math.pi * k / n), z)
@@ -137,11 +165,10 @@ def _landing_gear(torso: ET.Element, params: RobotParams) -> None:
         ET.SubElement(
             torso,
             "geom",
-            name=f"ring{k}",
             type="capsule",
             fromto=_fmt(points[k] + points[k + 1]),
-            size=f"{body.landing_ring_tube_radius_m:.6g}",
-            **{"class": "gear"},
+            size=f"{tube:.6g}",
+            **{"class": "visual"},
         )
     bottom = body.torso_center_m[2] - body.torso_half_size_m[2]
     for k in range(body.landing_strut_count):
@@ -150,11 +177,10 @@ def _landing_gear(torso: ET.Element, params: RobotParams) -> None:
         ET.SubElement(
             torso,
             "geom",
-            name=f"strut{k}",
             type="capsule",
             fromto=_fmt((0.0, 0.0, bottom, *foot)),
-            size=f"{0.6 * body.landing_ring_tube_radius_m:.6g}",
-            **{"class": "gear"},
+            size=f"{0.6 * tube:.6g}",
+            **{"class": "visual"},
         )
 
 
@@ -179,7 +205,6 @@ def _wing(torso: ET.Element, params: RobotParams, side: str) -> None:
         springref=f"{joints.stroke_mid_rad:.10g}",
         damping=f"{eta * motor.viscous_damping_n_m_s_per_rad * n * n:.10g}",
         armature=f"{eta * motor.rotor_inertia_kg_m2 * n * n:.10g}",
-        frictionloss=f"{eta * motor.coulomb_friction_n_m * n:.10g}",
         range=_fmt((-joints.stroke_limit_rad, joints.stroke_limit_rad)),
         **{"class": "limit"},
     )
@@ -190,7 +215,8 @@ def _wing(torso: ET.Element, params: RobotParams, side: str) -> None:
         type="capsule",
         fromto=_fmt((0.0, 0.0, 0.0, 0.0, sign * wing.length_m, 0.0)),
         size="0.0006",
-        **{"class": "wing"},
+        rgba="0.3 0.3 0.3 1",
+        **{"class": "visual"},
     )
     plate = ET.SubElement(stroke, "body", name=f"wing_{side}")
     _inertial(plate, _mirror(params.body.wing, side))
@@ -258,30 +284,48 @@ def build_mjcf(
     )
     ET.SubElement(asset, "material", name="floor", texture="grid", texrepeat="50 50")
 
-    solref_contact = _fmt((contact.time_constant_s, contact.damping_ratio))
     solref_limit = _fmt((joints.limit_time_constant_s, joints.limit_damping_ratio))
     default = ET.SubElement(root, "default")
     robot_contact = {
         "group": str(ROBOT_GROUP),
-        "contype": "2" if params.terms.wing_contact else "0",
-        "conaffinity": "1" if params.terms.wing_contact else "0",
-        "solref": solref_contact,
+        "contype": "2",
+        "conaffinity": "1",
+        "solimp": _fmt(contact.impedance),
         "friction": f"{contact.friction:.6g} 0.005 0.0001",
         "margin": f"{contact.margin_m:.6g}",
         "mass": "0",
     }
+    wing_solref = _fmt((contact.wing_time_constant_s, contact.wing_damping_ratio))
+    body_solref = _fmt((contact.body_time_constant_s, contact.body_damping_ratio))
     wing_default = ET.SubElement(default, "default", **{"class": "wing"})
-    ET.SubElement(wing_default, "geom", rgba="0.85 0.85 0.95 0.8", **robot_contact)
+    wing_contact = dict(robot_contact)
+    if not params.terms.wing_contact:  # ablation: wings pass through the world
+        wing_contact.update(contype="0", conaffinity="0")
+    ET.SubElement(
+        wing_default, "geom", rgba="0.85 0.85 0.95 0.8", solref=wing_solref, **wing_contact
+    )
     gear_default = ET.SubElement(default, "default", **{"class": "gear"})
-    ET.SubElement(gear_default, "geom", rgba="0.2 0.2 0.2 1", **robot_contact)
+    ET.SubElement(gear_default, "geom", rgba="0.2 0.2 0.2 1", solref=body_solref, **robot_contact)
     torso_default = ET.SubElement(default, "default", **{"class": "torso"})
-    ET.SubElement(torso_default, "geom", rgba="0.25 0.35 0.6 1", **robot_contact)
+    ET.SubElement(
+        torso_default, "geom", rgba="0.25 0.35 0.6 1", solref=body_solref, **robot_contact
+    )
+    visual_default = ET.SubElement(default, "default", **{"class": "visual"})
+    ET.SubElement(
+        visual_default,
+        "geom",
+        group="2",
+        contype="0",
+        conaffinity="0",
+        mass="0",
+        rgba="0.2 0.2 0.2 1",
+    )
     limit_default = ET.SubElement(default, "default", **{"class": "limit"})
     ET.SubElement(limit_default, "joint", solreflimit=solref_limit, limited="true")
 
     worldbody = ET.SubElement(root, "worldbody")
     ET.SubElement(worldbody, "light", pos="0 0 2", dir="0 0 -1", diffuse="0.5 0.5 0.5")
-    _world_geoms(worldbody, world, extra_boxes, floor)
+    _world_geoms(worldbody, world, extra_boxes, floor, params)
 
     if mount is not None:
         pos = mount.position_m
@@ -337,9 +381,9 @@ class ModelIndex:
     stroke_dof: tuple[int, int]
     pitch_qpos: tuple[int, int]
     pitch_dof: tuple[int, int]
-    wing_geoms: tuple[frozenset[int], frozenset[int]]
+    wing_geoms: tuple[int, int]
     torso_geom: int
-    gear_geoms: frozenset[int]
+    gear_geom: int
     world_geoms: frozenset[int]
     free: bool
 
@@ -357,13 +401,6 @@ class ModelIndex:
         stroke = [jid(f"stroke_{s}") for s in SIDES]
         pitch = [jid(f"pitch_{s}") for s in SIDES]
         torso = bid("torso")
-        gear = frozenset(
-            g
-            for g in range(model.ngeom)
-            if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "").startswith(
-                ("ring", "strut")
-            )
-        )
         world = frozenset(g for g in range(model.ngeom) if model.geom_group[g] == WORLD_GROUP)
         return ModelIndex(
             torso_body=torso,
@@ -372,9 +409,9 @@ class ModelIndex:
             stroke_dof=tuple(int(model.jnt_dofadr[j]) for j in stroke),
             pitch_qpos=tuple(int(model.jnt_qposadr[j]) for j in pitch),
             pitch_dof=tuple(int(model.jnt_dofadr[j]) for j in pitch),
-            wing_geoms=tuple(frozenset((gid(f"wing_{s}"), gid(f"spar_{s}"))) for s in SIDES),
+            wing_geoms=(gid("wing_left"), gid("wing_right")),
             torso_geom=gid("torso"),
-            gear_geoms=gear,
+            gear_geom=gid("gear"),
             world_geoms=world,
             free=model.body_jntnum[torso] > 0,
         )

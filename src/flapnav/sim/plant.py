@@ -1,15 +1,14 @@
 """The plant: the simulated robot in its world, stepped at the onboard rate.
 
-``Plant.step(command) -> SensorFrame`` holds the commanded drive voltages for one onboard
-tick (2 kHz), advances the physics (10 kHz MuJoCo steps, wing aerodynamics computed inside
-each step by the compiled callback), and returns what the robot's own sensors saw. Truth
-(pose, velocities, wing states, contacts) is available separately through ``truth()`` and
-``truth_row()`` for logs and scoring only.
+``Plant.step(command) -> SensorFrame`` holds the commanded drive voltages (saturated at the
+driver's limit) for one onboard tick (2 kHz), advances the physics (10 kHz MuJoCo steps,
+wing aerodynamics inside each step), and returns what the robot's own sensors saw. Truth is
+kept separately in ``row`` (the flight log's layout: sensor columns then truth columns) and
+``truth()``, for logs and scoring only — the flight software never receives it.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import mujoco
@@ -17,56 +16,17 @@ import numpy as np
 
 from flapnav.frames import MotorCommand, SensorFrame
 from flapnav.params import RobotParams
+from flapnav.sim import kernel as K
 from flapnav.sim.aero import AeroCallback
 from flapnav.sim.model import ExtraBox, ModelIndex, StandMount, build_mjcf
-from flapnav.sim.motor import armature_current_a, bus_current_a
-from flapnav.sim.sensors import N_CURRENT, CurrentAdc, Imu, Mocap, NoiseBank
+from flapnav.sim.sensors import NOISE_BLOCK_ROWS, NoiseBank, draw_imu_biases
 from flapnav.world import World
 
-WORLD_RAY_GROUPS = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)  # world geoms only
 RUNAWAY_SPEED_M_S = 50.0  # a torso faster than this has left physics behind
-
-TRUTH_COLUMNS = (
-    "x_m",
-    "y_m",
-    "z_m",
-    "roll_rad",
-    "pitch_rad",
-    "yaw_rad",
-    "vx_m_s",
-    "vy_m_s",
-    "vz_m_s",
-    "wx_rad_s",
-    "wy_rad_s",
-    "wz_rad_s",
-    "stroke_left_rad",
-    "stroke_right_rad",
-    "pitch_left_rad",
-    "pitch_right_rad",
-    "armature_current_left_a",
-    "armature_current_right_a",
-    "bus_current_left_a",
-    "bus_current_right_a",
-    "aero_lift_n",
-    "clearance_left_m",
-    "clearance_right_m",
-    "contact_wing_left",
-    "contact_wing_right",
-    "contact_torso",
-    "contact_gear",
-    "wind_x_m_s",
-    "wind_y_m_s",
-    "wind_z_m_s",
-)
-
-
-def quat_to_euler(q: np.ndarray) -> tuple[float, float, float]:
-    """(roll, pitch, yaw) of a (w, x, y, z) quaternion, R = Rz(yaw)·Ry(pitch)·Rx(roll)."""
-    w, x, y, z = q
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
+WARNING_CHECK_TICKS = 50  # how often MuJoCo's own instability warning is read
+WORLD_RAY_GROUPS = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)  # rays see world geoms only
+TRUTH_COLUMNS = K.TRUTH_COLUMNS
+ROW_COLUMNS = K.ROW_COLUMNS
 
 
 @dataclass
@@ -77,6 +37,10 @@ class ContactState:
     torso: bool = False
     gear: bool = False
     wing_episodes: int = 0
+
+    @property
+    def any(self) -> bool:
+        return self.wing[0] or self.wing[1] or self.torso or self.gear
 
 
 class Plant:
@@ -92,51 +56,94 @@ class Plant:
         extra_boxes: tuple[ExtraBox, ...] = (),
         floor: bool = True,
     ) -> None:
-        self.params = params or RobotParams()
+        self.params = p = params or RobotParams()
         self.world = world
-        self.mjcf = build_mjcf(
-            self.params, world, mount=mount, extra_boxes=extra_boxes, floor=floor
-        )
+        self.mjcf = build_mjcf(p, world, mount=mount, extra_boxes=extra_boxes, floor=floor)
         self.model = mujoco.MjModel.from_xml_string(self.mjcf)
         self.data = mujoco.MjData(self.model)
-        self.index = ModelIndex.of(self.model)
-        p = self.params
+        self.index = index = ModelIndex.of(self.model)
         self.steps_per_tick = p.sim.steps_per_tick
         self.tick_dt_s = self.steps_per_tick * p.sim.physics_dt_s
-        self.tick = 0
         self.aero = AeroCallback(
-            self.model, self.data, p, self.index.torso_body, self.index.wing_body
+            self.model, self.data, p, index.torso_body, index.wing_body, index.stroke_dof
         )
         self._noise = NoiseBank(rng, p.terms.sensor_noise)
-        self._adc = CurrentAdc(p.current_sense)
-        self._imu = Imu(p.imu, rng, p.terms.sensor_noise)
-        self._imu_period_ticks = max(1, round(p.sim.onboard_rate_hz / p.imu.rate_hz))
-        self._mocap = Mocap(p.mocap, p.sim.onboard_rate_hz)
-        self._back_emf = p.motor.torque_constant_n_m_per_a * p.motor.gear_ratio
+        gyro_bias, accel_bias = draw_imu_biases(p.imu, rng, p.terms.sensor_noise)
         self._limit_v = p.motor.driver_limit_v
-        # views kept once: fetching MjData fields anew each tick costs time
-        d = self.data
-        self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl
-        self._xpos, self._xmat, self._xquat = d.xpos, d.xmat, d.xquat
-        self._voltage = np.zeros(2)
-        self._armature_a = np.zeros(2)
-        self._bus_a = np.zeros(2)
-        self._clearance = self.aero.fctx[3:5]
-        self._wind = self.aero.fctx[0:3]
-        self._r_cp = p.wing.center_of_pressure_span_m
-        self._ray_geom = np.zeros(1, dtype=np.int32)
-        self._ray_dir = np.array([0.0, 0.0, -1.0])
-        self._ray_from = np.zeros(3)
-        self._ray_max = p.ground_effect.max_ray_m
-        self._prev_velocity = np.zeros(3)
-        self._gust_times = self._gust_change_times()
+        self.row = np.full(len(ROW_COLUMNS), np.nan)
+        self._geomid = np.zeros(1, dtype=np.int32)
+        self._ic = self._int_context()
+        self._fc = self._float_context(gyro_bias, accel_bias)
+        self._ic[K.K_SELF] = self._fc.ctypes.data
+        self._events = self._event_times()
         self.contacts = ContactState()
         self.diverged = False
         mujoco.mj_forward(self.model, self.data)
-        self._update_clearances()
-        self._update_wind()
+        self._apply_events()
+
+    def _int_context(self) -> np.ndarray:
+        d, m, index, p = self.data, self.model, self.index, self.params
+        ic = np.zeros(K.K_SIZE, dtype=np.int64)
+        ic[K.K_MODEL] = m._address
+        ic[K.K_DATA] = d._address
+        ic[K.K_CTRL] = d.ctrl.ctypes.data
+        ic[K.K_QPOS] = d.qpos.ctypes.data
+        ic[K.K_QVEL] = d.qvel.ctypes.data
+        ic[K.K_XPOS] = d.xpos.ctypes.data
+        ic[K.K_XMAT] = d.xmat.ctypes.data
+        ic[K.K_XQUAT] = d.xquat.ctypes.data
+        ic[K.K_AERO] = self.aero.fctx.ctypes.data
+        ic[K.K_NSTEP] = self.steps_per_tick
+        ic[K.K_TORSO] = index.torso_body
+        ic[K.K_FREE] = 1 if index.free else 0
+        ic[K.K_WING : K.K_WING + 2] = index.wing_body
+        ic[K.K_STROKE_DOF : K.K_STROKE_DOF + 2] = index.stroke_dof
+        ic[K.K_STROKE_QPOS : K.K_STROKE_QPOS + 2] = index.stroke_qpos
+        ic[K.K_PITCH_QPOS : K.K_PITCH_QPOS + 2] = index.pitch_qpos
+        rate = p.sim.onboard_rate_hz
+        ic[K.K_IMU_PERIOD] = max(1, round(rate / p.imu.rate_hz))
+        ic[K.K_MOCAP_PERIOD] = max(1, round(rate / p.mocap.rate_hz))
+        ic[K.K_MOCAP_DELAY] = round(p.mocap.delay_s * rate)
+        ic[K.K_NOISE] = self._noise.block.ctypes.data
+        ic[K.K_NOISE_ROWS] = NOISE_BLOCK_ROWS
+        ic[K.K_GROUPS] = WORLD_RAY_GROUPS.ctypes.data
+        ic[K.K_GEOMID] = self._geomid.ctypes.data
+        ic[K.K_NQ], ic[K.K_NV], ic[K.K_NBODY] = m.nq, m.nv, m.nbody
+        return ic
+
+    def _float_context(self, gyro_bias: np.ndarray, accel_bias: np.ndarray) -> np.ndarray:
+        p = self.params
+        cs, motor = p.current_sense, p.motor
+        fc = np.zeros(K.P_SIZE)
+        fc[K.P_BACK_EMF] = motor.torque_constant_n_m_per_a * motor.gear_ratio
+        fc[K.P_RESISTANCE] = motor.resistance_ohm
+        fc[K.P_BUS_V] = cs.bus_voltage_v
+        fc[K.P_QUIESCENT] = cs.quiescent_left_a
+        fc[K.P_QUIESCENT + 1] = cs.quiescent_right_a
+        fc[K.P_CURRENT_NOISE] = cs.noise_rms_a
+        fc[K.P_VOLTS_PER_AMP] = cs.shunt_ohm * cs.amplifier_gain
+        fc[K.P_LSB_V] = cs.adc_reference_v / 2**cs.adc_bits
+        fc[K.P_ADC_BITS] = cs.adc_bits
+        fc[K.P_GYRO_NOISE] = p.imu.gyro_noise_rad_s
+        fc[K.P_ACCEL_NOISE] = p.imu.accel_noise_m_s2
+        fc[K.P_GYRO_BIAS : K.P_GYRO_BIAS + 3] = gyro_bias
+        fc[K.P_ACCEL_BIAS : K.P_ACCEL_BIAS + 3] = accel_bias
+        fc[K.P_MOCAP_POS_NOISE] = p.mocap.position_noise_m
+        fc[K.P_MOCAP_ATT_NOISE] = p.mocap.attitude_noise_rad
+        fc[K.P_GRAVITY : K.P_GRAVITY + 3] = self.model.opt.gravity
+        fc[K.P_R_CP] = p.wing.center_of_pressure_span_m
+        fc[K.P_RAY_MAX] = p.ground_effect.max_ray_m
+        fc[K.P_RUNAWAY_SPEED] = RUNAWAY_SPEED_M_S
+        fc[K.P_MOCAP_ON] = 1.0
+        fc[K.P_IMU_DT] = self._ic[K.K_IMU_PERIOD] * self.tick_dt_s
+        fc[K.P_RAY_DIR : K.P_RAY_DIR + 3] = (0.0, 0.0, -1.0)
+        return fc
 
     # --- stepping -----------------------------------------------------------------------
+    @property
+    def tick(self) -> int:
+        return int(self._ic[K.K_TICK])
+
     @property
     def t_s(self) -> float:
         return self.tick * self.tick_dt_s
@@ -146,164 +153,84 @@ class Plant:
         limit = self._limit_v
         vl = min(max(command.voltage_left_v, -limit), limit)
         vr = min(max(command.voltage_right_v, -limit), limit)
-        ctrl = self._ctrl
-        ctrl[0] = vl
-        ctrl[1] = vr
-        self._voltage[0] = vl
-        self._voltage[1] = vr
-        if self._gust_times and self.t_s >= self._gust_times[0]:
-            self._update_wind()
-        mujoco.mj_step(self.model, self.data, nstep=self.steps_per_tick)
-        self.tick += 1
-        self._update_clearances()
-        return self._sense(vl, vr)
-
-    def _sense(self, vl: float, vr: float) -> SensorFrame:
-        noise = self._noise.next_row()
-        qvel = self._qvel
-        index = self.index
-        cs = self.params.current_sense
-        currents = [0.0, 0.0]
-        for side, volt in ((0, vl), (1, vr)):
-            rate = qvel[index.stroke_dof[side]]
-            i_a = armature_current_a(volt, rate, self._back_emf, self.params.motor.resistance_ohm)
-            i_bus = bus_current_a(volt, i_a, cs.bus_voltage_v)
-            self._armature_a[side] = i_a
-            self._bus_a[side] = i_bus
-            currents[side] = self._adc.read_a(side, i_bus, noise[N_CURRENT + side])
-        frame = SensorFrame(self.t_s, vl, vr, currents[0], currents[1])
-        tick = self.tick
-        if tick % self._imu_period_ticks == 0:
-            frame.gyro_rad_s, frame.accel_m_s2 = self._imu.sample(
-                self._omega_body(), self._specific_force_body(), noise
-            )
-        if index.free:
-            if tick % self._mocap.period_ticks == 0:
-                torso = index.torso_body
-                self._mocap.capture(tick, self._xpos[torso], self._xquat[torso], noise)
-            sample = self._mocap.deliver(tick)
-            if sample is not None and (self.world is None or self.world.mocap_available(self.t_s)):
-                frame.mocap_position_m, frame.mocap_quat_wxyz = sample
+        ic, row = self._ic, self.row
+        if self._events and self.t_s >= self._events[0] - 1e-12:
+            self._apply_events()
+        if ic[K.K_NOISE_ROW] >= NOISE_BLOCK_ROWS:
+            self._noise.refill()
+            ic[K.K_NOISE_ROW] = 0
+        K.plant_tick(ic, self._fc, row, vl, vr)
+        t = self.t_s
+        row[0] = t
+        frame = SensorFrame(t, vl, vr, row[3], row[4])
+        if row[5] == row[5]:  # not NaN: an IMU sample is due
+            frame.gyro_rad_s = row[5:8].copy()
+            frame.accel_m_s2 = row[8:11].copy()
+        if row[11] == row[11]:
+            frame.mocap_position_m = row[11:14].copy()
+            frame.mocap_quat_wxyz = row[14:18].copy()
         if self.data.ncon:
             self._classify_contacts()
-        elif any(self.contacts.wing) or self.contacts.torso or self.contacts.gear:
-            self.contacts.wing = [False, False]
-            self.contacts.torso = self.contacts.gear = False
-        self._check_divergence()
+        elif self.contacts.any:
+            self._set_contacts([False, False], False, False)
+        if self._fc[K.P_DIVERGED] or (
+            ic[K.K_TICK] % WARNING_CHECK_TICKS == 0
+            and self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
+        ):
+            self.diverged = True
         return frame
 
-    def _omega_body(self) -> np.ndarray:
-        if not self.index.free:
-            return np.zeros(3)
-        return self._qvel[3:6].copy()
-
-    def _specific_force_body(self) -> np.ndarray:
-        """Mean acceleration over the last IMU period minus gravity, body frame."""
-        if not self.index.free:
-            accel_world = np.zeros(3)
-        else:
-            velocity = self._qvel[0:3]
-            period = self._imu_period_ticks * self.tick_dt_s
-            accel_world = (velocity - self._prev_velocity) / period
-            self._prev_velocity = velocity.copy()
-        gravity = self.model.opt.gravity
-        rotation = self._xmat[self.index.torso_body].reshape(3, 3)
-        return rotation.T @ (accel_world - gravity)
-
-    def _update_clearances(self) -> None:
-        """Ray-cast from each wing's hinge line (at the spanwise centre of pressure) down."""
-        xpos, xmat = self._xpos, self._xmat
-        origin = self._ray_from
-        for side in (0, 1):
-            body = self.index.wing_body[side]
-            sign = 1.0 if side == 0 else -1.0
-            origin[0] = xpos[body, 0] + sign * self._r_cp * xmat[body, 1]
-            origin[1] = xpos[body, 1] + sign * self._r_cp * xmat[body, 4]
-            origin[2] = xpos[body, 2] + sign * self._r_cp * xmat[body, 7]
-            distance = mujoco.mj_ray(
-                self.model,
-                self.data,
-                origin,
-                self._ray_dir,
-                WORLD_RAY_GROUPS,
-                1,
-                -1,
-                self._ray_geom,
-            )
-            self._clearance[side] = distance if 0.0 <= distance <= self._ray_max else math.inf
-
-    def _gust_change_times(self) -> list[float]:
-        if self.world is None or not self.params.terms.gusts:
+    def _event_times(self) -> list[float]:
+        """Times at which the wind or the motion-capture availability changes."""
+        if self.world is None:
             return []
-        times = set()
-        for gust in self.world.gusts:
-            times.update((gust.start_s, gust.start_s + gust.duration_s))
+        times: set[float] = set()
+        if self.params.terms.gusts:
+            for gust in self.world.gusts:
+                times.update((gust.start_s, gust.start_s + gust.duration_s))
+        for window in self.world.mocap_dropouts:
+            times.update((window.start_s, window.start_s + window.duration_s))
         return sorted(times)
 
-    def _update_wind(self) -> None:
+    def _apply_events(self) -> None:
         now = self.t_s
-        while self._gust_times and self._gust_times[0] <= now + 1e-12:
-            self._gust_times.pop(0)
-        if self.world is not None and self.params.terms.gusts:
-            self._wind[:] = self.world.wind_m_s(now)
+        while self._events and self._events[0] <= now + 1e-12:
+            self._events.pop(0)
+        if self.world is None:
+            return
+        if self.params.terms.gusts:
+            self.aero.fctx[0:3] = self.world.wind_m_s(now)
+        self._fc[K.P_MOCAP_ON] = 1.0 if self.world.mocap_available(now) else 0.0
 
     def _classify_contacts(self) -> None:
         index = self.index
         wing = [False, False]
         torso = gear = False
-        for contact in self.data.contact[: self.data.ncon]:
-            g1, g2 = int(contact.geom1), int(contact.geom2)
+        geoms = self.data.contact.geom[: self.data.ncon]
+        for g1, g2 in geoms:
             robot = g2 if g1 in index.world_geoms else g1
-            if robot in index.wing_geoms[0]:
+            if robot == index.wing_geoms[0]:
                 wing[0] = True
-            elif robot in index.wing_geoms[1]:
+            elif robot == index.wing_geoms[1]:
                 wing[1] = True
             elif robot == index.torso_geom:
                 torso = True
-            elif robot in index.gear_geoms:
+            elif robot == index.gear_geom:
                 gear = True
+        self._set_contacts(wing, torso, gear)
+
+    def _set_contacts(self, wing: list[bool], torso: bool, gear: bool) -> None:
         state = self.contacts
         state.wing_episodes += sum(1 for s in (0, 1) if wing[s] and not state.wing[s])
         state.wing, state.torso, state.gear = wing, torso, gear
-
-    def _check_divergence(self) -> None:
-        qpos = self._qpos
-        bad = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
-        if bad or not all(math.isfinite(v) for v in qpos[:3]):
-            self.diverged = True
-        elif self.index.free and float(np.dot(self._qvel[:3], self._qvel[:3])) > (
-            RUNAWAY_SPEED_M_S**2
-        ):
-            self.diverged = True
+        c = K.CONTACT_COLUMN
+        self.row[c : c + 4] = (wing[0], wing[1], torso, gear)
 
     # --- truth (logs and scoring only) ---------------------------------------------------
-    def truth_row(self, out: np.ndarray) -> None:
-        """Fill ``out`` (len(TRUTH_COLUMNS)) with the present truth."""
-        torso = self.index.torso_body
-        out[0:3] = self._xpos[torso]
-        out[3:6] = quat_to_euler(self._xquat[torso])
-        if self.index.free:
-            out[6:9] = self._qvel[0:3]
-            out[9:12] = self._qvel[3:6]
-        else:
-            out[6:12] = 0.0
-        qpos, index = self._qpos, self.index
-        out[12] = qpos[index.stroke_qpos[0]]
-        out[13] = qpos[index.stroke_qpos[1]]
-        out[14] = qpos[index.pitch_qpos[0]]
-        out[15] = qpos[index.pitch_qpos[1]]
-        out[16:18] = self._armature_a
-        out[18:20] = self._bus_a
-        out[20] = self.aero.force_of(0)[6] + self.aero.force_of(1)[6]
-        out[21:23] = self._clearance
-        c = self.contacts
-        out[23], out[24], out[25], out[26] = c.wing[0], c.wing[1], c.torso, c.gear
-        out[27:30] = self._wind
-
     def truth(self) -> dict[str, float]:
-        row = np.zeros(len(TRUTH_COLUMNS))
-        self.truth_row(row)
-        return dict(zip(TRUTH_COLUMNS, row.tolist(), strict=True))
+        """The present truth by column name (``TRUTH_COLUMNS``)."""
+        values = self.row[K.T0 :]
+        return dict(zip(TRUTH_COLUMNS, values.tolist(), strict=True))
 
     def close(self) -> None:
         self.aero.close()

@@ -39,7 +39,7 @@ WALL_SIDES = (
     "front-right",
     "back-right",
 )
-WALL_THICKNESS_M = 0.01
+WALL_THICKNESS_M = 0.05
 WALL_EXTENT_M = 0.4
 STAND_COLUMNS = (
     "wingbeat",
@@ -61,7 +61,7 @@ class StandConfig:
     clearance_chords: float | None = 3.3
     wingbeats: int = 60
     wall_side: str | None = None
-    wall_distance_m: float = 0.06
+    wall_distance_m: float = 0.062  # strikes near 60° of a 68-91° stroke at 10-15 V
     frequency_hz: float | None = None  # default: the robot's flapping frequency
     settle_wingbeats: int | None = None  # default: a third of the run, at most 20
 

@@ -1,0 +1,142 @@
+"""The ``flapnav`` command line.
+
+Bad input (world or parameter files, CLI arguments) ends with one line on stderr naming the
+file, the key and the reason, exit status 2, and nothing written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from flapnav.config import ConfigError
+
+EXIT_BAD_INPUT = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2, no usage dump
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def _positive(kind: type):
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"{text!r} must be a positive finite number")
+        return value
+
+    return parse
+
+
+def _add_params(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--params", type=Path, help="TOML file overriding robot parameters (see params.py)"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+
+
+def _cmd_stand(args: argparse.Namespace) -> int:
+    from flapnav.experiments.stand import stand, summary_text
+    from flapnav.params import load_params
+    from flapnav.sim.rig import StandConfig
+
+    params = load_params(args.params)
+    if args.wall_side is not None and args.wall_distance_m is None:
+        raise ConfigError("command line", "--wall-distance-m", "required with --wall-side")
+    clearance = None if args.far else args.clearance_chords
+    config = StandConfig(
+        voltage_v=args.voltage,
+        clearance_chords=clearance,
+        wingbeats=args.wingbeats,
+        wall_side=args.wall_side,
+        wall_distance_m=args.wall_distance_m or 0.0,
+        frequency_hz=args.frequency_hz,
+    )
+    result = stand(config, args.out, params, seed=args.seed)
+    print(summary_text(result))
+    print(f"wrote {args.out}/stand.csv, summary.json, stand_wingbeat.png")
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from flapnav.params import load_params
+    from flapnav.sim.model import build_mjcf
+    from flapnav.world import load_world
+
+    params = load_params(args.params)
+    world = load_world(args.world)
+    xml = build_mjcf(params, world)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = args.out.with_name(args.out.name + ".tmp")
+    tmp.write_text(xml)
+    tmp.replace(args.out)
+    print(f"wrote {args.out} ({world.name}, physics step {params.sim.physics_dt_s:g} s)")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from flapnav.experiments.bench import run_bench
+    from flapnav.params import load_params
+
+    params = load_params(args.params)
+    result = run_bench(args.world, args.seconds, args.repeats, params, seed=args.seed)
+    print(json.dumps(result.as_dict(), indent=2))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="flapnav", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    from flapnav.sim.rig import WALL_SIDES
+
+    p = sub.add_parser("stand", help="the robot on the force/torque test stand")
+    p.add_argument("--clearance-chords", type=_positive(float), default=3.3)
+    p.add_argument("--far", action="store_true", help="no ground at all (far field)")
+    p.add_argument("--voltage", type=_positive(float), default=12.0, help="drive amplitude, V")
+    p.add_argument("--wingbeats", type=_positive(int), default=60)
+    p.add_argument("--frequency-hz", type=_positive(float), default=None)
+    p.add_argument("--wall-side", choices=WALL_SIDES, default=None)
+    p.add_argument("--wall-distance-m", type=_positive(float), default=None)
+    p.add_argument("--out", type=Path, required=True)
+    _add_params(p)
+    p.set_defaults(run=_cmd_stand)
+
+    p = sub.add_parser("export-mjcf", help="write the MuJoCo model a flight in WORLD uses")
+    p.add_argument("world", help="built-in scenario name or world TOML path")
+    p.add_argument("--out", type=Path, required=True)
+    _add_params(p)
+    p.set_defaults(run=_cmd_export)
+
+    p = sub.add_parser("bench", help="simulation cost against bare MuJoCo stepping")
+    p.add_argument("--world", default="hover")
+    p.add_argument("--seconds", type=_positive(float), default=10.0, help="simulated time")
+    p.add_argument("--repeats", type=_positive(int), default=3)
+    _add_params(p)
+    p.set_defaults(run=_cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.run(args)
+    except ConfigError as err:
+        print(f"flapnav: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("flapnav: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

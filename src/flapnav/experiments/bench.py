@@ -1,0 +1,130 @@
+"""`flapnav bench`: the cost of the simulation against bare MuJoCo stepping of the same model.
+
+Both runs step the exported model of a world (default ``hover``) for the same simulated
+time, the same drive waveform and the same physics rate, with the robot in free flight:
+started 0.3 m above the floor with gravity switched off, so that open loop (no controller)
+it neither falls nor lands, as in flight — the flapping wings, their joint limits, the free
+body and the aerodynamics are live, no contacts.
+(a) bare: set the motor voltages and ``mj_step(m, d, nstep)`` per onboard tick, nothing
+else; (b) plant: ``Plant.step`` (aerodynamics with ground effect in the compiled callback,
+ground ray casts, motor currents, ADC, IMU, motion capture, contact bookkeeping) plus
+writing every tick's sensor and truth row to a Parquet log. Timings are medians over
+repeats, wall clock, one process (one core).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from flapnav.flight.waveform import WingKinematics, wing_voltages
+from flapnav.frames import MotorCommand
+from flapnav.logs import LogWriter
+from flapnav.params import RobotParams
+from flapnav.sim.model import build_mjcf
+from flapnav.sim.plant import ROW_COLUMNS, Plant
+from flapnav.world import load_world
+
+BENCH_VOLTAGE_V = 9.0
+BENCH_ALTITUDE_M = 0.3
+
+
+@dataclass(frozen=True)
+class BenchResult:
+    world: str
+    simulated_s: float
+    physics_rate_hz: float
+    bare_us_per_step: float
+    plant_us_per_step: float
+
+    @property
+    def ratio(self) -> float:
+        return self.plant_us_per_step / self.bare_us_per_step
+
+    def real_time_factor(self, us_per_step: float) -> float:
+        return 1e6 / (us_per_step * self.physics_rate_hz)
+
+    def as_dict(self) -> dict[str, float | str]:
+        return {
+            "world": self.world,
+            "simulated_s": self.simulated_s,
+            "physics_rate_hz": self.physics_rate_hz,
+            "bare_us_per_step": self.bare_us_per_step,
+            "bare_real_time_factor": self.real_time_factor(self.bare_us_per_step),
+            "plant_us_per_step": self.plant_us_per_step,
+            "plant_real_time_factor": self.real_time_factor(self.plant_us_per_step),
+            "plant_over_bare": self.ratio,
+        }
+
+
+def _voltages(params: RobotParams, ticks: int, tick_dt_s: float) -> np.ndarray:
+    kinematics = WingKinematics(BENCH_VOLTAGE_V)
+    f = params.sim.flap_frequency_hz
+    return np.array([wing_voltages(k * tick_dt_s, f, kinematics) for k in range(ticks)])
+
+
+def _bare(xml: str, volts: np.ndarray, nstep: int) -> float:
+    if mujoco.get_mjcb_passive() is not None:
+        raise RuntimeError("a passive callback is installed; bare stepping would not be bare")
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    data.qpos[2] += BENCH_ALTITUDE_M
+    ctrl = data.ctrl
+    start = time.perf_counter()
+    for vl, vr in volts:
+        ctrl[0] = vl
+        ctrl[1] = vr
+        mujoco.mj_step(model, data, nstep=nstep)
+    return time.perf_counter() - start
+
+
+def _plant(world, params: RobotParams, volts: np.ndarray, log_dir: Path, seed: int) -> float:
+    with (
+        Plant(world, params, rng=np.random.default_rng(seed)) as plant,
+        LogWriter(log_dir / "log.parquet", ROW_COLUMNS) as log,
+    ):
+        plant.data.qpos[2] += BENCH_ALTITUDE_M
+        mujoco.mj_forward(plant.model, plant.data)
+        step, append, row = plant.step, log.append, plant.row
+        start = time.perf_counter()
+        for vl, vr in volts:
+            step(MotorCommand(vl, vr))
+            append(row)
+        log.close()
+        return time.perf_counter() - start
+
+
+def run_bench(
+    world_name: str = "hover",
+    simulated_s: float = 2.0,
+    repeats: int = 3,
+    params: RobotParams | None = None,
+    seed: int = 0,
+) -> BenchResult:
+    params = params or RobotParams()
+    params = replace(params, terms=replace(params.terms, gravity=False))
+    world = load_world(world_name)
+    xml = build_mjcf(params, world)
+    nstep = params.sim.steps_per_tick
+    tick_dt = nstep * params.sim.physics_dt_s
+    ticks = round(simulated_s / tick_dt)
+    volts = _voltages(params, ticks, tick_dt)
+    steps = ticks * nstep
+    bare, plant = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        _plant(world, params, volts[:200], Path(tmp), seed)  # warm-up: compile and caches
+        for _ in range(repeats):
+            bare.append(_bare(xml, volts, nstep))
+            plant.append(_plant(world, params, volts, Path(tmp), seed))
+    return BenchResult(
+        world_name,
+        simulated_s,
+        1.0 / params.sim.physics_dt_s,
+        1e6 * float(np.median(bare)) / steps,
+        1e6 * float(np.median(plant)) / steps,
+    )

@@ -1,0 +1,73 @@
+"""Figures (matplotlib, headless Agg backend). Each function writes one PNG and returns its path."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+DPI = 120
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def stand_wingbeat(trace: Mapping[str, np.ndarray], title: str, path: Path) -> Path:
+    """Both sensed bus currents, drive voltages and stroke angles over one wingbeat."""
+    phase = trace["phase"]
+    order = np.argsort(phase)
+    fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    for side, colour in (("left", "tab:blue"), ("right", "tab:red")):
+        axes[0].plot(phase[order], trace[f"current_{side}_a"][order], color=colour, label=side)
+        axes[1].plot(phase[order], trace[f"voltage_{side}_v"][order], color=colour, label=side)
+        axes[2].plot(
+            phase[order], np.degrees(trace[f"stroke_{side}_rad"][order]), color=colour, label=side
+        )
+    for side, style in (("left", "--"), ("right", ":")):
+        axes[2].plot(
+            phase[order],
+            np.degrees(trace[f"pitch_{side}_rad"][order]),
+            "k" + style,
+            lw=0.8,
+            label=f"pitch {side}",
+        )
+    axes[0].set_ylabel("bus current (A)")
+    axes[1].set_ylabel("drive voltage (V)")
+    axes[2].set_ylabel("angle (deg)")
+    axes[2].set_xlabel("wingbeat phase (0 = drive voltage peak)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+    axes[0].set_title(title)
+    return _save(fig, path)
+
+
+def xy_lines(
+    x: Sequence[float],
+    series: Mapping[str, Sequence[float]],
+    *,
+    xlabel: str,
+    ylabel: str,
+    title: str,
+    path: Path,
+    markers: bool = True,
+) -> Path:
+    """Several named curves against one x axis."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for label, y in series.items():
+        ax.plot(x, y, "o-" if markers else "-", ms=3, label=label)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
