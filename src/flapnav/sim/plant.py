@@ -202,6 +202,10 @@ class Plant:
             self.aero.fctx[0:3] = self.world.wind_m_s(now)
         self._fc[K.P_MOCAP_ON] = 1.0 if self.world.mocap_available(now) else 0.0
 
+    def set_wind_m_s(self, velocity_m_s) -> None:
+        """Impose an air velocity (world frame) until the world's next gust event; for rigs."""
+        self.aero.fctx[0:3] = velocity_m_s
+
     def _classify_contacts(self) -> None:
         index = self.index
         wing = [False, False]
