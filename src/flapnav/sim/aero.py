@@ -54,7 +54,8 @@ F_OUT = 40  # per wing block of F_OUT_STRIDE: force(3) point(3) lift drag k_lift
 F_OUT_STRIDE = 10
 F_ACC = 60  # accumulators: lift_sum, drag_sum(2 wings), steps
 F_SCRATCH = 64  # 7 × 3 working vectors of the callback (no allocation per step)
-F_SIZE = 88
+F_ACC_TORQUE = 88  # 3: Σ aerodynamic torque about the torso origin, world frame, N·m
+F_SIZE = 92
 
 # --- int context layout (per plant) -----------------------------------------------------
 I_CVEL, I_SUBTREE_COM, I_XPOS, I_XMAT, I_CDOF, I_QFRC = 0, 1, 2, 3, 4, 5
@@ -261,6 +262,12 @@ def _apply(
             damping = 0.0
         f[F_ACC] += out[6]
         f[F_ACC + 1 + w] += out[7]
+        ox = out[3] - xpos[torso, 0]
+        oy = out[4] - xpos[torso, 1]
+        oz = out[5] - xpos[torso, 2]
+        f[F_ACC_TORQUE] += oy * fz - oz * fy + damping * e_span[0]
+        f[F_ACC_TORQUE + 1] += oz * fx - ox * fz + damping * e_span[1]
+        f[F_ACC_TORQUE + 2] += ox * fy - oy * fx + damping * e_span[2]
         # wrench about the root's subtree com: torque = (p − c) × F + damping·ê_span
         rx = out[3] - subtree_com[root, 0]
         ry = out[4] - subtree_com[root, 1]
@@ -407,6 +414,11 @@ class AeroCallback:
 
     def reset_accumulators(self) -> None:
         self.fctx[F_ACC : F_ACC + 4] = 0.0
+        self.fctx[F_ACC_TORQUE : F_ACC_TORQUE + 3] = 0.0
+
+    def accumulated_torque_n_m(self) -> np.ndarray:
+        """Σ aerodynamic torque about the torso origin (world frame) since the last reset."""
+        return self.fctx[F_ACC_TORQUE : F_ACC_TORQUE + 3].copy()
 
     def accumulated(self) -> tuple[float, float, float, int]:
         """(Σ lift N, Σ drag left N, Σ drag right N, steps) since the last reset."""

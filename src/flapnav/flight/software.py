@@ -1,0 +1,102 @@
+"""The flight software's onboard loop: SensorFrame in, MotorCommand out, at 2 kHz.
+
+Per tick: estimator (IMU and delayed motion capture) → at the control rate (500 Hz) mission
+reference and adaptive robust controller → wing kinematics (V_s, δV, V_b, σ) → the drive
+waveform sampled for the next tick. It sees sensor frames only, so it runs unchanged on a
+recorded log or a real robot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flapnav.flight.config import FlightParams
+from flapnav.flight.control import AdaptiveRobustController
+from flapnav.flight.estimator import Estimator
+from flapnav.flight.filters import wingbeat_rejection
+from flapnav.flight.mission import Mission, Phase
+from flapnav.flight.waveform import WingKinematics, wing_voltages
+from flapnav.frames import MotorCommand, SensorFrame
+
+FLIGHT_COLUMNS = (
+    "est_x_m",
+    "est_y_m",
+    "est_z_m",
+    "est_vx_m_s",
+    "est_vy_m_s",
+    "est_vz_m_s",
+    "est_position_std_m",
+    "ref_x_m",
+    "ref_y_m",
+    "ref_z_m",
+    "cmd_amplitude_v",
+    "cmd_differential_v",
+    "cmd_bias_v",
+    "cmd_split",
+    "phase",
+    "arc_mass_kg",
+    "arc_offset_v",
+    "arc_disturbance_n",
+    "arc_trim_x_n_m",
+    "arc_trim_y_n_m",
+    "arc_trim_z_n_m",
+)
+
+
+class FlightSoftware:
+    """Estimator + mission + controller, stepped once per onboard tick."""
+
+    def __init__(self, params: FlightParams, mission: Mission) -> None:
+        self.params = params
+        self.mission = mission
+        rates = params.rates
+        self.tick_dt_s = 1.0 / rates.onboard_hz
+        self.control_every = max(1, round(rates.onboard_hz / rates.control_hz))
+        self.estimator = Estimator(params.estimator, gravity=params.model.gravity_m_s2)
+        self.controller = AdaptiveRobustController(params)
+        imu_hz = rates.onboard_hz / 2
+        self._gyro_filter = wingbeat_rejection(
+            params.model.flap_frequency_hz, imu_hz, 3, rates.rate_filter_hz
+        )
+        self.omega_body = np.zeros(3)
+        self.kinematics = WingKinematics(0.0)
+        self.reference = None
+        self.row = np.full(len(FLIGHT_COLUMNS), np.nan)
+        self._tick = 0
+
+    def step(self, frame: SensorFrame) -> MotorCommand:
+        est = self.estimator
+        if frame.gyro_rad_s is not None:
+            est.on_imu(frame.t_s, frame.gyro_rad_s, frame.accel_m_s2)
+            self.omega_body = self._gyro_filter.step(frame.gyro_rad_s - est.x[10:13])
+        if frame.mocap_position_m is not None:
+            est.on_mocap(frame.t_s, frame.mocap_position_m, frame.mocap_quat_wxyz)
+        if self._tick % self.control_every == 0 and est.ready:
+            x = est.x
+            self.reference = self.mission.update(frame.t_s, x[0:3])
+            if self.mission.motors_off:
+                self.kinematics = WingKinematics(0.0)
+            else:
+                self.controller.adapting = self.mission.phase not in (Phase.TAKEOFF, Phase.LAND)
+                self.kinematics = self.controller.update(
+                    self.reference, x[0:3], x[3:6], x[6:10], self.omega_body
+                )
+        self._tick += 1
+        self._log(frame.t_s)
+        left, right = wing_voltages(
+            frame.t_s + self.tick_dt_s, self.params.model.flap_frequency_hz, self.kinematics
+        )
+        return MotorCommand(left, right)
+
+    def _log(self, t_s: float) -> None:
+        row, x = self.row, self.estimator.x
+        row[0:6] = x[0:6]
+        row[6] = self.estimator.position_std_m(t_s)
+        if self.reference is not None:
+            row[7:10] = self.reference.position_m
+        k = self.kinematics
+        row[10], row[11], row[12], row[13] = k.amplitude_v, k.differential_v, k.bias_v, k.split
+        row[14] = float(self.mission.phase)
+        state = self.controller.state
+        row[15:18] = state.theta_z
+        row[18:21] = state.trims_n_m

@@ -1,0 +1,390 @@
+"""Streaming wingbeat statistics of the two motor currents (flight software).
+
+Fed one sample at a time (``t_s``, both drive voltages, both sensed bus currents), at about
+2 kHz, uniform or not (at least ~1 kHz), exactly as the robot's microcontroller sees them or
+as a recording holds them.
+
+Processing per sample:
+
+1. Each current is low-passed at 200 Hz (the paper's filter): a 2nd-order Butterworth
+   designed with :func:`scipy.signal.butter` as second-order sections and run causally, one
+   sample at a time, in direct form I (its state is past inputs and outputs, so it stays
+   valid when the coefficients change). Non-uniform sampling is handled by redesigning the
+   sections for each sample's interval (designs cached by the rate rounded to 1 Hz).
+2. Each wing's wingbeat phase comes from its own drive voltage: the voltage minus its bias
+   (the previous wingbeat's time-weighted mean voltage, which is the split-cosine's bias V_b
+   whatever the split σ and amplitude) crosses zero upward at the start of the **forward**
+   sweep (toward the head: positive drive voltage drives the stroke forward, and at
+   resonance the stroke velocity follows the voltage) and downward at the start of the
+   **backward** sweep. Crossings are confirmed with a hysteresis of a fraction of the
+   amplitude (noisy recorded voltages) and timed by linear interpolation. So boundaries
+   follow the waveform actually driven, not a clock, and work on recordings.
+3. Between two upward crossings a wing accumulates time-weighted sums (each sample weighs
+   the interval that ends at it) of the filtered current per half-stroke, the half-stroke
+   peaks, and the voltage's mean and mean square. A wingbeat is complete when both wings
+   have closed a cycle; :meth:`WingbeatTracker.update` then returns a
+   :class:`WingbeatStats`.
+
+Cycles shorter than ``min_period_s`` or longer than ``max_period_s`` (a stopped motor, a
+glitch) are dropped, as is the partial cycle before the first crossing.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy import signal
+
+from flapnav.frames import SensorFrame
+
+LOW_PASS_CUTOFF_HZ = 200.0  # paper
+LOW_PASS_ORDER = 2
+MIN_DESIGN_RATE_FACTOR = 2.5  # designs never use a rate below 2.5 × the cutoff
+
+
+class Wing(enum.Enum):
+    """Which wing (and motor)."""
+
+    LEFT = "left"
+    RIGHT = "right"
+
+
+class HalfStroke(enum.Enum):
+    """Half-strokes named by sweep direction: forward = toward the head."""
+
+    FORWARD = "forward"
+    BACKWARD = "backward"
+
+
+@dataclass(frozen=True, slots=True)
+class HalfStrokeStats:
+    """One half-stroke of one wing: filtered current mean and peak, A; its duration, s."""
+
+    mean_current_a: float
+    peak_current_a: float
+    duration_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class WingStats:
+    """One wing over one wingbeat (from its forward-sweep start to the next)."""
+
+    t_start_s: float
+    t_end_s: float
+    mean_current_a: float  # cycle mean of the filtered current
+    forward: HalfStrokeStats
+    backward: HalfStrokeStats
+    amplitude_v: float  # drive amplitude, sqrt(2)·rms of (voltage − bias)
+    bias_v: float  # mean drive voltage over the wingbeat
+
+    def half(self, half: HalfStroke) -> HalfStrokeStats:
+        return self.forward if half is HalfStroke.FORWARD else self.backward
+
+    @property
+    def period_s(self) -> float:
+        return self.t_end_s - self.t_start_s
+
+
+@dataclass(frozen=True, slots=True)
+class WingbeatStats:
+    """Both wings over one completed wingbeat; ``t_s`` is when it was complete."""
+
+    index: int
+    t_s: float
+    left: WingStats
+    right: WingStats
+
+    def wing(self, wing: Wing) -> WingStats:
+        return self.left if wing is Wing.LEFT else self.right
+
+    @property
+    def amplitude_v(self) -> float:
+        """The wingbeat's mean drive amplitude over both wings (V_s), V."""
+        return 0.5 * (self.left.amplitude_v + self.right.amplitude_v)
+
+    @property
+    def t_start_s(self) -> float:
+        return min(self.left.t_start_s, self.right.t_start_s)
+
+    @property
+    def period_s(self) -> float:
+        return 0.5 * (self.left.period_s + self.right.period_s)
+
+
+@lru_cache(maxsize=4096)
+def low_pass_sections(rate_hz: int, cutoff_hz: float, order: int) -> tuple[tuple[float, ...], ...]:
+    """Butterworth low-pass second-order sections for a sample rate, as (b0, b1, b2, a1, a2)."""
+    design_rate = max(float(rate_hz), MIN_DESIGN_RATE_FACTOR * cutoff_hz)
+    sos = signal.butter(order, cutoff_hz, btype="low", fs=design_rate, output="sos")
+    return tuple(tuple(float(c / s[3]) for c in (s[0], s[1], s[2], s[4], s[5])) for s in sos)
+
+
+class LowPass:
+    """Causal Butterworth low-pass, one sample at a time (direct form I per section)."""
+
+    __slots__ = ("_cutoff_hz", "_order", "_state")
+
+    def __init__(self, cutoff_hz: float = LOW_PASS_CUTOFF_HZ, order: int = LOW_PASS_ORDER) -> None:
+        if order < 1:
+            raise ValueError(f"filter order must be at least 1, not {order}")
+        self._cutoff_hz = float(cutoff_hz)
+        self._order = int(order)
+        self._state: list[list[float]] | None = None
+
+    def step(self, x: float, dt_s: float) -> float:
+        """Filter one sample ``x`` taken ``dt_s`` after the previous one (first: pass through)."""
+        sections = low_pass_sections(round(1.0 / dt_s), self._cutoff_hz, self._order)
+        state = self._state
+        if state is None:  # start at rest on the first value (no start-up transient)
+            self._state = [[x, x, x, x] for _ in sections]
+            return x
+        for (b0, b1, b2, a1, a2), s in zip(sections, state, strict=True):
+            x1, x2, y1, y2 = s
+            y = b0 * x + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2
+            s[0], s[1], s[2], s[3] = x, x1, y, y1
+            x = y
+        return x
+
+
+class _WingCycle:
+    """Phase detection and accumulation for one wing.
+
+    Running integrals (∫i dt, ∫v dt, ∫v² dt; each sample held over the interval ending at
+    it) are snapshotted at the interpolated zero crossings, so half-stroke and cycle means
+    are exact over the crossing-to-crossing intervals, not over whole samples.
+    """
+
+    __slots__ = (
+        "_amplitude_v",
+        "_bias_v",
+        "_cum",
+        "_d_prev",
+        "_half",
+        "_hysteresis",
+        "_max_period_s",
+        "_min_amplitude_v",
+        "_min_period_s",
+        "_peaks",
+        "_run_max_v",
+        "_run_min_v",
+        "_t_prev",
+        "_zero_down",
+        "_zero_up",
+        "_start",
+        "_down",
+    )
+
+    def __init__(
+        self,
+        hysteresis_fraction: float,
+        min_amplitude_v: float,
+        min_period_s: float,
+        max_period_s: float,
+    ) -> None:
+        self._hysteresis = hysteresis_fraction
+        self._min_amplitude_v = min_amplitude_v
+        self._min_period_s = min_period_s
+        self._max_period_s = max_period_s
+        self._bias_v: float | None = None
+        self._amplitude_v = 0.0
+        self._run_max_v = -math.inf
+        self._run_min_v = math.inf
+        self._half = 0  # +1 forward, -1 backward, 0 not yet known
+        self._cum = (0.0, 0.0, 0.0)  # ∫i dt, ∫v dt, ∫v² dt up to the last sample
+        self._t_prev = math.nan
+        self._d_prev = math.nan
+        # Snapshots (t, ∫i dt, ∫v dt, ∫v² dt) at zero crossings and half-stroke starts.
+        self._zero_up: tuple[float, float, float, float] | None = None
+        self._zero_down: tuple[float, float, float, float] | None = None
+        self._start: tuple[float, float, float, float] | None = None
+        self._down: tuple[float, float, float, float] | None = None
+        self._peaks = [-math.inf, -math.inf]  # forward, backward
+
+    def _levels(self) -> tuple[float, float]:
+        """(bias, hysteresis) in V for the crossing detector."""
+        if self._bias_v is not None:
+            bias, amplitude = self._bias_v, self._amplitude_v
+        else:  # before the first full wingbeat: the midrange of what was seen
+            bias = 0.5 * (self._run_max_v + self._run_min_v)
+            amplitude = 0.5 * (self._run_max_v - self._run_min_v)
+        return bias, max(self._hysteresis * amplitude, 1e-6)
+
+    def step(self, t_s: float, dt_s: float, v: float, i_filtered: float) -> WingStats | None:
+        if v > self._run_max_v:
+            self._run_max_v = v
+        if v < self._run_min_v:
+            self._run_min_v = v
+        ci, cv, cv2 = self._cum
+        bias, hysteresis = self._levels()
+        d = v - bias
+        d_prev = self._d_prev
+        if d_prev == d_prev and (d_prev <= 0.0) != (d <= 0.0):
+            t0 = self._t_prev
+            t_zero = t0 + (t_s - t0) * d_prev / (d_prev - d)
+            h = t_zero - t0
+            snap = (t_zero, ci + i_filtered * h, cv + v * h, cv2 + v * v * h)
+            if d > 0.0:
+                self._zero_up = snap
+            else:
+                self._zero_down = snap
+        self._cum = (ci + i_filtered * dt_s, cv + v * dt_s, cv2 + v * v * dt_s)
+        self._t_prev, self._d_prev = t_s, d
+        done = None
+        if self._half <= 0 and d > hysteresis:
+            snap = self._zero_up or (t_s, *self._cum)
+            if self._half < 0:
+                done = self._close_cycle(snap)
+            self._start = snap
+            self._down = None
+            self._half = 1
+            self._peaks = [-math.inf, -math.inf]
+        elif self._half >= 0 and d < -hysteresis:
+            self._down = self._zero_down or (t_s, *self._cum)
+            self._half = -1
+        if self._half != 0:
+            k = 0 if self._half > 0 else 1
+            if i_filtered > self._peaks[k]:
+                self._peaks[k] = i_filtered
+        return done
+
+    def _close_cycle(self, end: tuple[float, float, float, float]) -> WingStats | None:
+        start, down = self._start, self._down
+        if start is None or down is None:
+            return None
+        period = end[0] - start[0]
+        t_fwd = down[0] - start[0]
+        t_bwd = end[0] - down[0]
+        if not (period > 0.0 and t_fwd > 0.0 and t_bwd > 0.0):
+            return None
+        mean_v = (end[2] - start[2]) / period
+        var_v = max((end[3] - start[3]) / period - mean_v * mean_v, 0.0)
+        amplitude = math.sqrt(2.0 * var_v)
+        self._bias_v = mean_v
+        self._amplitude_v = amplitude
+        if not (self._min_period_s <= period <= self._max_period_s):
+            return None
+        if amplitude < self._min_amplitude_v:
+            return None
+        forward = HalfStrokeStats((down[1] - start[1]) / t_fwd, self._peaks[0], t_fwd)
+        backward = HalfStrokeStats((end[1] - down[1]) / t_bwd, self._peaks[1], t_bwd)
+        mean_i = (end[1] - start[1]) / period
+        return WingStats(start[0], end[0], mean_i, forward, backward, amplitude, mean_v)
+
+
+class WingbeatTracker:
+    """Per-wingbeat current statistics from a stream of samples (see the module docstring).
+
+    Use :meth:`update` (or :meth:`update_frame`) once per sample; it returns a
+    :class:`WingbeatStats` on the sample that completes a wingbeat, else ``None``.
+    :attr:`filtered_current_a` holds the latest low-passed (left, right) currents.
+    """
+
+    def __init__(
+        self,
+        cutoff_hz: float = LOW_PASS_CUTOFF_HZ,
+        order: int = LOW_PASS_ORDER,
+        hysteresis_fraction: float = 0.05,
+        min_amplitude_v: float = 0.5,
+        min_period_s: float = 1.0 / 100.0,
+        max_period_s: float = 1.0 / 10.0,
+    ) -> None:
+        self._filters = (LowPass(cutoff_hz, order), LowPass(cutoff_hz, order))
+        args = (hysteresis_fraction, min_amplitude_v, min_period_s, max_period_s)
+        self._wings = (_WingCycle(*args), _WingCycle(*args))
+        self._pending: tuple[list[WingStats], list[WingStats]] = ([], [])
+        self._t_prev_s: float | None = None
+        self._count = 0
+        self.filtered_current_a = (math.nan, math.nan)
+
+    @property
+    def wingbeats(self) -> int:
+        """Wingbeats completed so far."""
+        return self._count
+
+    def update(
+        self,
+        t_s: float,
+        voltage_left_v: float,
+        voltage_right_v: float,
+        current_left_a: float,
+        current_right_a: float,
+    ) -> WingbeatStats | None:
+        """Take one sample; the wingbeat it completes, if any."""
+        if self._t_prev_s is None:
+            dt = 0.0
+        else:
+            dt = t_s - self._t_prev_s
+            if not dt > 0.0:
+                raise ValueError(f"sample times must increase: {t_s} after {self._t_prev_s}")
+        self._t_prev_s = t_s
+        fl, fr = self._filters
+        if dt > 0.0:
+            il = fl.step(current_left_a, dt)
+            ir = fr.step(current_right_a, dt)
+        else:
+            il = fl.step(current_left_a, 1.0)
+            ir = fr.step(current_right_a, 1.0)
+        self.filtered_current_a = (il, ir)
+        left = self._wings[0].step(t_s, dt, voltage_left_v, il)
+        right = self._wings[1].step(t_s, dt, voltage_right_v, ir)
+        if left is not None:
+            self._pending[0].append(left)
+        if right is not None:
+            self._pending[1].append(right)
+        return self._pair(t_s)
+
+    def update_frame(self, frame: SensorFrame) -> WingbeatStats | None:
+        return self.update(
+            frame.t_s,
+            frame.voltage_left_v,
+            frame.voltage_right_v,
+            frame.current_left_a,
+            frame.current_right_a,
+        )
+
+    def _pair(self, t_s: float) -> WingbeatStats | None:
+        lefts, rights = self._pending
+        if not (lefts and rights):
+            for queue in self._pending:  # one wing stopped: forget its partner's old cycles
+                while len(queue) > 2:
+                    queue.pop(0)
+            return None
+        left, right = lefts[0], rights[0]
+        gap = left.t_start_s - right.t_start_s
+        half_period = 0.5 * min(left.period_s, right.period_s)
+        if gap > half_period:  # right's cycle has no left partner
+            rights.pop(0)
+            return self._pair(t_s)
+        if gap < -half_period:
+            lefts.pop(0)
+            return self._pair(t_s)
+        lefts.pop(0)
+        rights.pop(0)
+        stats = WingbeatStats(self._count, t_s, left, right)
+        self._count += 1
+        return stats
+
+
+def stats_array(stats: list[WingbeatStats]) -> dict[str, np.ndarray]:
+    """Columns of a list of wingbeats by name (``t_s``, ``left_mean_current_a``, ...)."""
+    columns: dict[str, list[float]] = {"t_s": [], "amplitude_v": []}
+    for s in stats:
+        columns["t_s"].append(s.t_s)
+        columns["amplitude_v"].append(s.amplitude_v)
+        for wing in Wing:
+            w = s.wing(wing)
+            for name, value in (
+                ("mean_current_a", w.mean_current_a),
+                ("forward_mean_current_a", w.forward.mean_current_a),
+                ("forward_peak_current_a", w.forward.peak_current_a),
+                ("backward_mean_current_a", w.backward.mean_current_a),
+                ("backward_peak_current_a", w.backward.peak_current_a),
+                ("amplitude_v", w.amplitude_v),
+                ("bias_v", w.bias_v),
+            ):
+                columns.setdefault(f"{wing.value}_{name}", []).append(value)
+    return {name: np.asarray(values) for name, values in columns.items()}
