@@ -52,10 +52,7 @@ def chordwise_cop(alpha_rad: float) -> float:
     """d_cp(α) = p0 + p1·cosα + p3·cos3α + p5·cos5α (fraction of the chord behind the LE)."""
     p0, p1, p3, p5 = AERO.cop_coeff
     return (
-        p0
-        + p1 * math.cos(alpha_rad)
-        + p3 * math.cos(3 * alpha_rad)
-        + p5 * math.cos(5 * alpha_rad)
+        p0 + p1 * math.cos(alpha_rad) + p3 * math.cos(3 * alpha_rad) + p5 * math.cos(5 * alpha_rad)
     )
 
 
@@ -107,10 +104,8 @@ def test_swept_wing_normal_force_is_the_closed_form_span_integral() -> None:
     """Stroke at ω about −z (toward the head): α = 90°, F = ½ρc̄·C_N(90°)·ω²·R³·r22, along −x."""
     omega_rad_s = 300.0
     out, damping = call_wing_force(omega_rad_s=(0.0, 0.0, -omega_rad_s))
-    expected_n = (
-        0.5 * RHO_KG_M3 * CHORD_M * normal_coefficient(math.pi / 2)
-        * omega_rad_s**2 * LENGTH_M**3 * WING.r22
-    )
+    dynamic_n_per_cn = 0.5 * RHO_KG_M3 * CHORD_M * omega_rad_s**2 * LENGTH_M**3 * WING.r22
+    expected_n = dynamic_n_per_cn * normal_coefficient(math.pi / 2)
     force_n = out[0:3]
     assert force_n[0] == pytest.approx(-expected_n, rel=1e-9)
     assert abs(force_n[1]) < 1e-12 * expected_n and abs(force_n[2]) < 1e-12 * expected_n

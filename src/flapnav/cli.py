@@ -82,6 +82,29 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_fly(args: argparse.Namespace) -> int:
+    from flapnav.experiments.flight import FlightOptions, fly
+    from flapnav.params import load_params
+    from flapnav.world import load_world
+
+    params = load_params(args.params)
+    if args.world == "hover" or args.duration is not None:
+        world = load_world("hover" if args.world == "hover" else args.world)
+        hover = args.duration if args.duration is not None else 20.0
+    else:
+        world = load_world(args.world)
+        hover = None
+    out = args.out or Path("runs") / f"{world.name}-seed{args.seed}"
+    options = FlightOptions(seed=args.seed, hover_s=hover, randomize=args.randomize)
+    result = fly(world, out, options, params)
+    m = result.metrics
+    print(
+        f"{world.name}: {m['status']} after {m['flight_time_s']:.1f} s "
+        f"({m['real_time_factor']:.1f}x real time); run folder {out}"
+    )
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from flapnav.experiments.bench import run_bench
     from flapnav.params import load_params
@@ -115,6 +138,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, required=True)
     _add_params(p)
     p.set_defaults(run=_cmd_export)
+
+    p = sub.add_parser("fly", help="fly a world (built-in name or TOML path) and leave a run folder")
+    p.add_argument("world", help="built-in scenario name (hover, terrain, ...) or a world TOML path")
+    p.add_argument("--duration", type=_positive(float), default=None, help="hover for S seconds")
+    p.add_argument("--randomize", action="store_true", help="randomise the robot (masses, ...)")
+    p.add_argument("--out", type=Path, default=None, help="run folder (default runs/NAME-seedN)")
+    _add_params(p)
+    p.set_defaults(run=_cmd_fly)
 
     p = sub.add_parser("bench", help="simulation cost against bare MuJoCo stepping")
     p.add_argument("--world", default="hover")

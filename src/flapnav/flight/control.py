@@ -98,6 +98,7 @@ class AdaptiveRobustController:
         self._omega_eq_prev: np.ndarray | None = None
         self._omega_eq_dot = np.zeros(3)
         self.adapting = True
+        self.adapting_altitude = True
 
     def update(
         self,
@@ -147,7 +148,7 @@ class AdaptiveRobustController:
         u_z = -phi_z @ theta - alt.k_linear_n_s_per_m * s_z
         u_z += robust_term(s_z, alt.h_bound_n, alt.epsilon_n_m_s)
         amplitude_v = u_z / k_z
-        if self.adapting:
+        if self.adapting and self.adapting_altitude:
             theta = project(
                 theta + self.dt * np.array(alt.gamma) * phi_z * s_z,
                 self.theta_min,

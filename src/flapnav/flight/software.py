@@ -74,10 +74,12 @@ class FlightSoftware:
         if self._tick % self.control_every == 0 and est.ready:
             x = est.x
             self.reference = self.mission.update(frame.t_s, x[0:3])
+            phase = self.mission.phase
             if self.mission.motors_off:
                 self.kinematics = WingKinematics(0.0)
             else:
-                self.controller.adapting = self.mission.phase not in (Phase.TAKEOFF, Phase.LAND)
+                # no altitude adaptation while the ground carries part of the weight
+                self.controller.adapting_altitude = phase not in (Phase.TAKEOFF, Phase.LAND)
                 self.kinematics = self.controller.update(
                     self.reference, x[0:3], x[3:6], x[6:10], self.omega_body
                 )

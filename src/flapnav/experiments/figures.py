@@ -1,0 +1,122 @@
+"""Figures of a flight: trajectory over the true geometry, attitude, currents, voltages."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from flapnav.flight.mission import MissionPlan
+from flapnav.plots import DPI
+from flapnav.world import Box, World
+
+
+def _box_outline(box: Box, view: str) -> np.ndarray:
+    """The box's 8 corners projected on a view ("top": x-y, "side": x-z), as a hull path."""
+    half = 0.5 * np.array(box.size_m)
+    corners = np.array(
+        [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
+    ) * half
+    points = corners @ box.rotation_matrix().T + np.array(box.center_m)
+    axes = (0, 1) if view == "top" else (0, 2)
+    projected = points[:, axes]
+    centre = projected.mean(axis=0)
+    angles = np.arctan2(projected[:, 1] - centre[1], projected[:, 0] - centre[0])
+    hull = projected[np.argsort(angles)]
+    return np.vstack([hull, hull[:1]])
+
+
+def draw_world(ax, world: World, view: str) -> None:
+    for box in world.boxes:
+        outline = _box_outline(box, view)
+        ax.fill(outline[:, 0], outline[:, 1], color="0.75", alpha=0.6, lw=0.5, ec="0.4")
+    if view == "side" and world.floor:
+        ax.axhline(0.0, color="0.4", lw=1.0)
+
+
+def flight_figures(log: dict[str, np.ndarray], world: World, plan: MissionPlan, out: Path):
+    """Write trajectory.png, attitude.png, currents.png, voltages.png; return their paths."""
+    t = log["t_s"]
+    paths = []
+    fig, (top, side) = plt.subplots(2, 1, figsize=(8, 8))
+    draw_world(top, world, "top")
+    route = np.array(plan.route_m)
+    top.plot(route[:, 0], route[:, 1], "k--", lw=1, label="route")
+    top.plot(log["x_m"], log["y_m"], "tab:blue", lw=1.2, label="true")
+    top.plot(log["est_x_m"], log["est_y_m"], "tab:orange", lw=0.8, label="estimate")
+    top.set_aspect("equal", adjustable="datalim")
+    top.set_xlabel("x (m)")
+    top.set_ylabel("y (m)")
+    top.set_title(f"{world.name}: top view")
+    top.legend(fontsize=8)
+    draw_world(side, world, "side")
+    side.plot(log["x_m"], log["z_m"], "tab:blue", lw=1.2, label="true")
+    side.plot(log["est_x_m"], log["est_z_m"], "tab:orange", lw=0.8, label="estimate")
+    side.plot(log["ref_x_m"], log["ref_z_m"], "k--", lw=0.8, label="reference")
+    side.set_xlabel("x (m)")
+    side.set_ylabel("z (m)")
+    side.set_title("side view")
+    side.legend(fontsize=8)
+    for ax in (top, side):
+        ax.grid(alpha=0.3)
+    paths.append(_save(fig, out / "trajectory.png"))
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for name, colour in (("roll", "tab:blue"), ("pitch", "tab:red"), ("yaw", "tab:green")):
+        axes[0].plot(t, np.degrees(log[f"{name}_rad"]), colour, lw=0.6, label=name)
+    axes[0].set_ylabel("attitude, truth (deg)")
+    axes[0].legend(fontsize=8)
+    for axis, colour in (("x", "tab:blue"), ("y", "tab:red"), ("z", "tab:green")):
+        axes[1].plot(t, log[f"{axis}_m"] - log[f"ref_{axis}_m"], colour, lw=0.8, label=axis)
+    axes[1].set_ylabel("position error (m)")
+    axes[1].set_xlabel("t (s)")
+    axes[1].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    paths.append(_save(fig, out / "attitude.png"))
+
+    fig, ax = plt.subplots(figsize=(9, 4))
+    for side_name, colour in (("left", "tab:blue"), ("right", "tab:red")):
+        ax.plot(t, log[f"current_{side_name}_a"], colour, lw=0.3, alpha=0.5)
+        ax.plot(t, _wingbeat_mean(t, log[f"current_{side_name}_a"]), colour, lw=1.2,
+                label=f"{side_name} (wingbeat mean)")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("sensed bus current (A)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, out / "currents.png"))
+
+    fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    axes[0].plot(t, log["voltage_left_v"], "tab:blue", lw=0.3, label="left")
+    axes[0].plot(t, log["voltage_right_v"], "tab:red", lw=0.3, label="right")
+    axes[0].set_ylabel("drive voltage (V)")
+    axes[0].legend(fontsize=8)
+    axes[1].plot(t, log["cmd_amplitude_v"], label="V_s (V)")
+    axes[1].plot(t, log["cmd_differential_v"], label="δV (V)")
+    axes[1].plot(t, log["cmd_bias_v"], label="V_b (V)")
+    axes[1].plot(t, 10 * log["cmd_split"], label="10·σ")
+    axes[1].set_xlabel("t (s)")
+    axes[1].legend(fontsize=8, ncol=4)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    paths.append(_save(fig, out / "voltages.png"))
+    return paths
+
+
+def _wingbeat_mean(t: np.ndarray, values: np.ndarray, period_s: float = 1 / 34.0) -> np.ndarray:
+    if len(t) < 3:
+        return values
+    n = max(1, round(period_s / float(np.median(np.diff(t)))))
+    kernel = np.ones(n) / n
+    return np.convolve(values, kernel, mode="same")
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path

@@ -1,0 +1,184 @@
+"""`flapnav fly`: one flight of the simulated robot with its flight software, and its run folder.
+
+The loop is the design's onboard tick: plant.step (sensors) → flight software (estimate,
+mission, control) → next drive voltages; every tick's row (sensor samples, truth, estimates,
+commands) goes to the Parquet log. The flight stops at the goal, the time limit, a crash
+(the torso touching the world), numeric divergence, or Ctrl-C; whatever stops it, the run
+folder is completed: metrics.json (with the status), log.parquet, map.json, world.toml, figures.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+import flapnav
+from flapnav.flight.config import FlightParams
+from flapnav.flight.mission import Mission, MissionPlan, Phase
+from flapnav.flight.software import FLIGHT_COLUMNS, FlightSoftware
+from flapnav.frames import MotorCommand
+from flapnav.logs import LogWriter, write_json_atomic
+from flapnav.params import RobotParams
+from flapnav.sim.plant import ROW_COLUMNS, Plant
+from flapnav.sim.randomize import randomize
+from flapnav.world import World
+
+LOG_COLUMNS = ROW_COLUMNS + FLIGHT_COLUMNS
+CHECKPOINT_ROWS = 60_000  # a killed run keeps all but the last ≤ 30 s of its log
+
+
+class Status(enum.StrEnum):
+    REACHED_GOAL = "reached_goal"
+    TIME_LIMIT = "time_limit"
+    CRASHED = "crashed"
+    DIVERGED = "diverged"
+    INTERRUPTED = "interrupted"
+
+
+@dataclass(frozen=True)
+class FlightOptions:
+    """How to fly a world. ``hover_s`` set: a hover mission at the start (take off, hover
+    that long, land) instead of the world's route."""
+
+    seed: int = 0
+    hover_s: float | None = None
+    randomize: bool = False
+    time_limit_s: float | None = None  # default: the world's mission time limit
+    figures: bool = True
+
+
+@dataclass
+class FlightResult:
+    status: Status
+    metrics: dict
+    out_dir: Path
+    log: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
+
+
+def mission_plan(world: World, options: FlightOptions, chord_m: float) -> MissionPlan:
+    mission = world.mission
+    clearance = mission.clearance_chords * chord_m
+    if options.hover_s is not None:
+        start = tuple(mission.start_m)
+        return MissionPlan(
+            (start, start), mission.cruise_speed_m_s, clearance, hover_s=0.0,
+            final_hover_s=options.hover_s,
+        )
+    return MissionPlan(
+        tuple(tuple(p) for p in mission.route_m()), mission.cruise_speed_m_s, clearance
+    )
+
+
+def fly(
+    world: World,
+    out_dir: Path,
+    options: FlightOptions | None = None,
+    params: RobotParams | None = None,
+    flight_params: FlightParams | None = None,
+) -> FlightResult:
+    """Fly ``world`` once and write the run folder ``out_dir``."""
+    options = options or FlightOptions()
+    params = params or RobotParams()
+    flight_params = flight_params or FlightParams()
+    rng = np.random.default_rng(options.seed)
+    if options.randomize:
+        params = randomize(params, rng)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    world.write_copy(out_dir / "world.toml")
+    plan = mission_plan(world, options, params.wing.mean_chord_m)
+    mission = Mission(plan)
+    software = FlightSoftware(flight_params, mission)
+    time_limit = options.time_limit_s or (
+        (options.hover_s + 10.0) if options.hover_s is not None else world.mission.time_limit_s
+    )
+    status = Status.TIME_LIMIT
+    row = np.zeros(len(LOG_COLUMNS))
+    n_plant = len(ROW_COLUMNS)
+    wall_start = time.perf_counter()
+    plant = Plant(world, params, rng=rng)
+    log = LogWriter(out_dir / "log.parquet", LOG_COLUMNS, checkpoint_rows=CHECKPOINT_ROWS)
+    ticks = 0
+    try:
+        command = MotorCommand(0.0, 0.0)
+        max_ticks = math.ceil(time_limit / plant.tick_dt_s)
+        plant_row, software_row = plant.row, software.row
+        for ticks in range(1, max_ticks + 1):  # noqa: B007 (ticks is read after the loop)
+            frame = plant.step(command)
+            command = software.step(frame)
+            row[:n_plant] = plant_row
+            row[n_plant:] = software_row
+            log.append(row)
+            if plant.diverged:
+                status = Status.DIVERGED
+                break
+            if plant.contacts.torso:
+                status = Status.CRASHED
+                break
+            if mission.phase == Phase.DONE:
+                status = Status.REACHED_GOAL if mission.reached_goal else Status.TIME_LIMIT
+                break
+    except KeyboardInterrupt:
+        status = Status.INTERRUPTED
+    finally:
+        plant.close()
+        table = log.to_table()
+        log.close()
+    wall = time.perf_counter() - wall_start
+    flight_time = ticks * plant.tick_dt_s
+    columns = {name: table.column(name).to_numpy() for name in table.column_names}
+    metrics = flight_metrics(columns, world, plan)
+    metrics.update(
+        {
+            "status": status.value,
+            "reached_goal": status == Status.REACHED_GOAL,
+            "flight_time_s": flight_time,
+            "sim_wall_time_s": wall,
+            "real_time_factor": flight_time / wall if wall > 0 else None,
+            "seed": options.seed,
+            "world": world.name,
+            "version": flapnav.__version__,
+            "collisions_true": plant.contacts.wing_episodes,
+            "collisions_detected": 0,
+            "terrain_rmse_m": None,
+            "randomized": options.randomize,
+        }
+    )
+    write_json_atomic(out_dir / "metrics.json", metrics)
+    write_json_atomic(
+        out_dir / "map.json", {"frame": "world", "units": "m", "terrain": [], "obstacles": []}
+    )
+    if options.figures:
+        from flapnav.experiments.figures import flight_figures
+
+        flight_figures(columns, world, plan, out_dir)
+    return FlightResult(status, metrics, out_dir, columns)
+
+
+def flight_metrics(log: dict[str, np.ndarray], world: World, plan: MissionPlan) -> dict:
+    """Scoring from the truth in the log (never seen by the flight software)."""
+    phase = log["phase"]
+    airborne = (phase == Phase.HOVER) | (phase == Phase.ROUTE)
+    if not airborne.any():
+        return {"hover_position_rms_m": None, "cross_track_rms_m": None}
+    truth = np.column_stack((log["x_m"], log["y_m"], log["z_m"]))[airborne]
+    ref = np.column_stack((log["ref_x_m"], log["ref_y_m"], log["ref_z_m"]))[airborne]
+    error = np.linalg.norm(truth - ref, axis=1)
+    route = np.array(plan.route_m)
+    cross = np.array([Mission.cross_track_m(route, p[:2]) for p in truth[::20]])
+    attitude = np.degrees(
+        np.abs(np.column_stack((log["roll_rad"], log["pitch_rad"]))[airborne])
+    )
+    estimate = np.column_stack((log["est_x_m"], log["est_y_m"]))[airborne]
+    return {
+        "position_rms_m": float(np.sqrt(np.mean(error**2))),
+        "position_max_m": float(error.max()),
+        "cross_track_rms_m": float(np.sqrt(np.mean(cross**2))),
+        "max_roll_pitch_deg": float(attitude.max()),
+        "estimate_error_max_m": float(np.linalg.norm(estimate - truth[:, :2], axis=1).max()),
+        "airborne_s": float(np.ptp(log["t_s"][airborne])) if airborne.sum() > 1 else 0.0,
+    }
