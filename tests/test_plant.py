@@ -32,7 +32,7 @@ import pytest
 from flapnav.frames import SENSOR_COLUMNS, MotorCommand, SensorFrame
 from flapnav.params import MotorParams, RobotParams, Terms
 from flapnav.sim import kernel as K
-from flapnav.sim.plant import TRUTH_COLUMNS, WARNING_CHECK_TICKS, Plant
+from flapnav.sim.plant import TRUTH_COLUMNS, Plant
 from flapnav.sim.rig import StandConfig, stand_plant
 from flapnav.world import World, load_world
 
@@ -103,7 +103,7 @@ def test_healthy_flapping_is_not_flagged(noisy_run) -> None:
     _, _, rows = noisy_run
     assert np.isfinite(rows[:, STATE_COLUMNS]).all()
     with Plant(load_world("hover"), PARAMS, rng=np.random.default_rng(0)) as plant:
-        for _ in range(2 * WARNING_CHECK_TICKS):
+        for _ in range(100):
             plant.step(MotorCommand(12.0, 12.0))
         assert not plant.diverged
 
@@ -129,14 +129,14 @@ def steps_until_diverged(plant: Plant, volts: float, limit: int) -> int | None:
 def test_absurd_motor_resistance_diverges() -> None:
     params = dataclasses.replace(PARAMS, motor=MotorParams(resistance_ohm=1e-6))
     with Plant(load_world("hover"), params, rng=np.random.default_rng(0)) as plant:
-        assert steps_until_diverged(plant, 12.0, 2 * WARNING_CHECK_TICKS) is not None
+        assert steps_until_diverged(plant, 12.0, 100) is not None
 
 
 def test_huge_velocity_into_the_floor_diverges() -> None:
     with Plant(load_world("hover"), PARAMS, rng=np.random.default_rng(0)) as plant:
         plant.step(MotorCommand(0.0, 0.0))
         plant.data.qvel[0:3] = 1e3
-        assert steps_until_diverged(plant, 0.0, 2 * WARNING_CHECK_TICKS) is not None
+        assert steps_until_diverged(plant, 0.0, 100) is not None
 
 
 # --- sensed currents -------------------------------------------------------------------------
@@ -255,7 +255,8 @@ def test_accelerometer_with_noise_averages_to_plus_g() -> None:
     frames, _ = run_plant(load_world("hover"), PARAMS, 1000, seed=3)
     accel = np.array([f.accel_m_s2 for f in frames[200:] if f.accel_m_s2 is not None])
     np.testing.assert_allclose(accel.mean(axis=0), [0.0, 0.0, 9.81], atol=0.25)
-    assert 0.3 < accel[:, 0].std() < 0.8  # ImuParams.accel_noise_m_s2 = 0.5
+    noise = PARAMS.imu.accel_noise_m_s2
+    assert 0.6 * noise < accel[:, 0].std() < 1.6 * noise
 
 
 # --- determinism -------------------------------------------------------------------------
@@ -472,7 +473,7 @@ velocity = [1.0, 2.0, -0.5]
     np.testing.assert_array_equal(calm[:, wind], 0.0)
 
 
-def test_truth_has_every_column(noisy_run) -> None:
+def test_truth_has_every_column() -> None:
     with Plant(load_world("hover"), PARAMS, rng=np.random.default_rng(0)) as plant:
         plant.step(MotorCommand(5.0, 5.0))
         truth = plant.truth()

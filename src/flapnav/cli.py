@@ -139,8 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_params(p)
     p.set_defaults(run=_cmd_export)
 
-    p = sub.add_parser("fly", help="fly a world (built-in name or TOML path) and leave a run folder")
-    p.add_argument("world", help="built-in scenario name (hover, terrain, ...) or a world TOML path")
+    p = sub.add_parser("fly", help="fly a world and leave its run folder")
+    p.add_argument("world", help="built-in scenario (hover, terrain, ...) or a world TOML path")
     p.add_argument("--duration", type=_positive(float), default=None, help="hover for S seconds")
     p.add_argument("--randomize", action="store_true", help="randomise the robot (masses, ...)")
     p.add_argument("--out", type=Path, default=None, help="run folder (default runs/NAME-seedN)")
@@ -158,7 +158,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as stop:  # argparse: --help (0) or a bad argument (2)
+        return int(stop.code or 0)
     try:
         return args.run(args)
     except ConfigError as err:

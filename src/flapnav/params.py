@@ -228,12 +228,15 @@ class CurrentSenseParams:
 
 @dataclass(frozen=True)
 class ImuParams:
-    """IMU (gyro + accelerometer, body frame), flappy noise levels (they include vibration)."""
+    """IMU (gyro + accelerometer, body frame). White noise at the MPU-9250 datasheet's level
+    over its ~184 Hz bandwidth (lit §5: 0.17 °/s, 0.05 m/s²) — not flappy's 3 °/s and
+    0.5 m/s², which stood in for the flapping vibration that here comes from the physics.
+    Per-flight biases as flappy draws them."""
 
     rate_hz: float = 1000.0
-    gyro_noise_rad_s: float = math.radians(3.0)
+    gyro_noise_rad_s: float = math.radians(0.17)
     gyro_bias_std_rad_s: Vec3 = (0.02, 0.03, 0.015)
-    accel_noise_m_s2: float = 0.5
+    accel_noise_m_s2: float = 0.05
     accel_bias_std_m_s2: Vec3 = (0.05, 0.05, 0.05)
 
 

@@ -73,8 +73,11 @@ class EstimatorParams:
 
     mocap_delay_s: float = 0.030  # the motion-capture system's known latency
     position_bandwidth_rad_s: float = 8.0  # pole of the (p, v, accel-bias) observer
-    attitude_gain: float = 0.05  # per mocap sample
-    gyro_bias_gain: float = 0.002  # per mocap sample
+    attitude_bandwidth_rad_s: float = 3.0  # attitude correction toward the mocap pose
+    # integral gain of the gyro-bias estimate, 1/s²: slow, so that motion-capture attitude
+    # noise does not wander the bias (a wrong bias tilts the dead reckoning in a dropout)
+    gyro_bias_gain_per_s2: float = 2.0
+    rest_calibration_s: float = 0.5  # IMU biases from samples at rest before take-off
     accel_bias_std_m_s2: float = 0.02  # after in-flight estimation, for the uncertainty
     velocity_std_m_s: float = 0.01
 

@@ -174,9 +174,9 @@ class Estimator:
         self.head = np.zeros(1, dtype=np.int64)
         dt = 1.0 / mocap_rate_hz
         w = params.position_bandwidth_rad_s
-        wa = 10.0  # attitude observer bandwidth, rad/s
+        wa = params.attitude_bandwidth_rad_s
         self.gains = np.array(
-            [3 * w * dt, 3 * w * w * dt, w**3 * dt, 1.4 * wa * dt, wa * wa * dt]
+            [3 * w * dt, 3 * w * w * dt, w**3 * dt, wa * dt, params.gyro_bias_gain_per_s2 * dt]
         )
 
     @property
@@ -200,6 +200,16 @@ class Estimator:
         else:
             mocap_correct(self.x, self.history, measured, position, quat, self.gains)
         self.x[X_T_MOCAP] = t_s
+
+    def calibrate_at_rest(self, gyro_mean: np.ndarray, accel_mean: np.ndarray) -> None:
+        """Initial IMU biases from averages taken while the robot stands still: the gyro
+        should read zero, the accelerometer gravity in the body frame (attitude from mocap)."""
+        x = self.x
+        x[X_BG : X_BG + 3] = gyro_mean
+        q = x[X_Q : X_Q + 4]
+        conj = np.array([q[0], -q[1], -q[2], -q[3]])
+        up_body = _rotate(conj, 0.0, 0.0, self.gravity)
+        x[X_BA : X_BA + 3] = accel_mean - np.array(up_body)
 
     def position_std_m(self, t_s: float) -> float:
         age = t_s - self.x[X_T_MOCAP] if self.ready else math.inf

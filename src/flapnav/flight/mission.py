@@ -9,6 +9,7 @@ and flies its stroke plane at the mission's clearance above that ground.
 from __future__ import annotations
 
 import enum
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -146,7 +147,7 @@ class Mission:
     def cross_track_m(route: np.ndarray, xy: np.ndarray) -> float:
         """Distance from a point to the nearest segment of a polyline."""
         best = math.inf
-        for a, b in zip(route[:-1], route[1:], strict=True):
+        for a, b in itertools.pairwise(route):
             seg = b - a
             length2 = float(seg @ seg)
             t = 0.0 if length2 == 0 else min(1.0, max(0.0, float((xy - a) @ seg) / length2))

@@ -63,6 +63,8 @@ class FlightSoftware:
         self.reference = None
         self.row = np.full(len(FLIGHT_COLUMNS), np.nan)
         self._tick = 0
+        self._rest: list[tuple[np.ndarray, np.ndarray]] = []
+        self._calibrated = False
 
     def step(self, frame: SensorFrame) -> MotorCommand:
         est = self.estimator
@@ -71,7 +73,9 @@ class FlightSoftware:
             self.omega_body = self._gyro_filter.step(frame.gyro_rad_s - est.x[10:13])
         if frame.mocap_position_m is not None:
             est.on_mocap(frame.t_s, frame.mocap_position_m, frame.mocap_quat_wxyz)
-        if self._tick % self.control_every == 0 and est.ready:
+        if not self._calibrated:
+            self._calibrate(frame)
+        elif self._tick % self.control_every == 0 and est.ready:
             x = est.x
             self.reference = self.mission.update(frame.t_s, x[0:3])
             phase = self.mission.phase
@@ -90,10 +94,21 @@ class FlightSoftware:
         )
         return MotorCommand(left, right)
 
+    def _calibrate(self, frame: SensorFrame) -> None:
+        """Stand still (motors off) and average the IMU to initialise its biases."""
+        if frame.gyro_rad_s is not None and self.estimator.ready:
+            self._rest.append((frame.gyro_rad_s, frame.accel_m_s2))
+        if frame.t_s >= self.params.estimator.rest_calibration_s and self._rest:
+            gyro = np.mean([g for g, _ in self._rest], axis=0)
+            accel = np.mean([a for _, a in self._rest], axis=0)
+            self.estimator.calibrate_at_rest(gyro, accel)
+            self._calibrated = True
+
     def _log(self, t_s: float) -> None:
         row, x = self.row, self.estimator.x
-        row[0:6] = x[0:6]
-        row[6] = self.estimator.position_std_m(t_s)
+        if self.estimator.ready:
+            row[0:6] = x[0:6]
+            row[6] = self.estimator.position_std_m(t_s)
         if self.reference is not None:
             row[7:10] = self.reference.position_m
         k = self.kinematics

@@ -22,6 +22,7 @@ kept in a process-wide registry (MuJoCo callbacks are process-global), matched o
 from __future__ import annotations
 
 import math
+import sys
 import threading
 
 import mujoco
@@ -441,4 +442,5 @@ class AeroCallback:
         self.close()
 
     def __del__(self) -> None:
-        self.close()
+        if sys.meta_path is not None:  # not during interpreter shutdown
+            self.close()

@@ -23,7 +23,6 @@ from flapnav.sim.sensors import NOISE_BLOCK_ROWS, NoiseBank, draw_imu_biases
 from flapnav.world import World
 
 RUNAWAY_SPEED_M_S = 50.0  # a torso faster than this has left physics behind
-WARNING_CHECK_TICKS = 50  # how often MuJoCo's own instability warning is read
 WORLD_RAY_GROUPS = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)  # rays see world geoms only
 TRUTH_COLUMNS = K.TRUTH_COLUMNS
 ROW_COLUMNS = K.ROW_COLUMNS
@@ -71,15 +70,17 @@ class Plant:
         gyro_bias, accel_bias = draw_imu_biases(p.imu, rng, p.terms.sensor_noise)
         self._limit_v = p.motor.driver_limit_v
         self.row = np.full(len(ROW_COLUMNS), np.nan)
+        self.row[K.CONTACT_COLUMN : K.CONTACT_COLUMN + 4] = 0.0
         self._geomid = np.zeros(1, dtype=np.int32)
         self._ic = self._int_context()
         self._fc = self._float_context(gyro_bias, accel_bias)
         self._ic[K.K_SELF] = self._fc.ctypes.data
-        self._events = self._event_times()
+        self._gust_events, self._mocap_events = self._event_times()
         self.contacts = ContactState()
         self.diverged = False
         mujoco.mj_forward(self.model, self.data)
-        self._apply_events()
+        self._apply_gusts()
+        self._apply_mocap_availability()
 
     def _int_context(self) -> np.ndarray:
         d, m, index, p = self.data, self.model, self.index, self.params
@@ -154,8 +155,10 @@ class Plant:
         vl = min(max(command.voltage_left_v, -limit), limit)
         vr = min(max(command.voltage_right_v, -limit), limit)
         ic, row = self._ic, self.row
-        if self._events and self.t_s >= self._events[0] - 1e-12:
-            self._apply_events()
+        if self._gust_events and self.t_s >= self._gust_events[0] - 1e-12:
+            self._apply_gusts()
+        if self._mocap_events and self.t_s + self.tick_dt_s >= self._mocap_events[0] - 1e-12:
+            self._apply_mocap_availability()
         if ic[K.K_NOISE_ROW] >= NOISE_BLOCK_ROWS:
             self._noise.refill()
             ic[K.K_NOISE_ROW] = 0
@@ -173,34 +176,41 @@ class Plant:
             self._classify_contacts()
         elif self.contacts.any:
             self._set_contacts([False, False], False, False)
-        if self._fc[K.P_DIVERGED] or (
-            ic[K.K_TICK] % WARNING_CHECK_TICKS == 0
-            and self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
-        ):
+        # MuJoCo resets an unstable simulation by itself (its clock restarts): that is
+        # divergence too, caught on the tick it happens
+        if self._fc[K.P_DIVERGED] or abs(self.data.time - t) > 0.5 * self.tick_dt_s:
             self.diverged = True
         return frame
 
-    def _event_times(self) -> list[float]:
-        """Times at which the wind or the motion-capture availability changes."""
+    def _event_times(self) -> tuple[list[float], list[float]]:
+        """Times at which the wind and the motion-capture availability change."""
         if self.world is None:
-            return []
-        times: set[float] = set()
+            return [], []
+        gusts: set[float] = set()
         if self.params.terms.gusts:
             for gust in self.world.gusts:
-                times.update((gust.start_s, gust.start_s + gust.duration_s))
+                gusts.update((gust.start_s, gust.start_s + gust.duration_s))
+        mocap: set[float] = set()
         for window in self.world.mocap_dropouts:
-            times.update((window.start_s, window.start_s + window.duration_s))
-        return sorted(times)
+            mocap.update((window.start_s, window.start_s + window.duration_s))
+        return sorted(gusts), sorted(mocap)
 
-    def _apply_events(self) -> None:
+    def _apply_gusts(self) -> None:
+        """The air velocity over the tick about to run (from its start)."""
         now = self.t_s
-        while self._events and self._events[0] <= now + 1e-12:
-            self._events.pop(0)
-        if self.world is None:
-            return
-        if self.params.terms.gusts:
+        while self._gust_events and self._gust_events[0] <= now + 1e-12:
+            self._gust_events.pop(0)
+        if self.world is not None and self.params.terms.gusts:
             self.aero.fctx[0:3] = self.world.wind_m_s(now)
-        self._fc[K.P_MOCAP_ON] = 1.0 if self.world.mocap_available(now) else 0.0
+
+    def _apply_mocap_availability(self) -> None:
+        """Motion capture for the tick about to run (judged at its end, when its samples are
+        stamped)."""
+        now = self.t_s + self.tick_dt_s
+        while self._mocap_events and self._mocap_events[0] <= now + 1e-12:
+            self._mocap_events.pop(0)
+        if self.world is not None:
+            self._fc[K.P_MOCAP_ON] = 1.0 if self.world.mocap_available(now) else 0.0
 
     def set_wind_m_s(self, velocity_m_s) -> None:
         """Impose an air velocity (world frame) until the world's next gust event; for rigs."""

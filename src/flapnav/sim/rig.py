@@ -158,20 +158,32 @@ def run_stand(
             columns["stroke_right_rad"][k] = qpos[index.stroke_qpos[1]]
             columns["pitch_left_rad"][k] = qpos[index.pitch_qpos[0]]
             columns["pitch_right_rad"][k] = qpos[index.pitch_qpos[1]]
-    beat = np.floor(columns["t_s"] * frequency + 1e-9).astype(int)
+    # each tick covers [t, t + dt); a wingbeat is not a whole number of ticks, so each
+    # tick counts toward a wingbeat by the fraction of it inside that wingbeat
+    dt = plant.tick_dt_s
+    start = columns["t_s"]
     rows = []
     for w in range(config.wingbeats):
-        sel = beat == w
-        if not sel.any():
+        weight = np.clip(
+            np.minimum(start + dt, (w + 1) / frequency) - np.maximum(start, w / frequency),
+            0.0,
+            None,
+        )
+        if weight.sum() <= 0.0:
             continue
+        sel = weight > 0.0
         sl, sr = columns["stroke_left_rad"][sel], columns["stroke_right_rad"][sel]
+
+        def mean(name: str, weight=weight) -> float:
+            return float(np.average(columns[name], weights=weight))
+
         rows.append(
             (
                 w,
-                columns["lift_n"][sel].mean(),
-                columns["drag_n"][sel].mean(),
-                columns["current_left_a"][sel].mean(),
-                columns["current_right_a"][sel].mean(),
+                mean("lift_n"),
+                mean("drag_n"),
+                mean("current_left_a"),
+                mean("current_right_a"),
                 0.5 * (sl.max() - sl.min()),
                 0.5 * (sr.max() - sr.min()),
             )
@@ -181,6 +193,7 @@ def run_stand(
     summary = {name: float(settled[:, i].mean()) for i, name in enumerate(STAND_COLUMNS)}
     summary.pop("wingbeat")
     summary["wingbeats_averaged"] = float(len(settled))
+    beat = np.floor(start * frequency + 1e-9).astype(int)
     last = beat == config.wingbeats - 1
     trace = {name: values[last] for name, values in columns.items()}
     trace["phase"] = (trace["t_s"] * frequency) % 1.0
