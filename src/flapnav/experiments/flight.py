@@ -30,6 +30,7 @@ from flapnav.world import World
 
 LOG_COLUMNS = ROW_COLUMNS + FLIGHT_COLUMNS
 CHECKPOINT_ROWS = 60_000  # a killed run keeps all but the last ≤ 30 s of its log
+SETTLE_AFTER_TAKEOFF_S = 2.0  # hover missions: settle (trims adapt) before the timed hover
 
 
 class Status(enum.StrEnum):
@@ -66,7 +67,10 @@ def mission_plan(world: World, options: FlightOptions, chord_m: float) -> Missio
     if options.hover_s is not None:
         start = tuple(mission.start_m)
         return MissionPlan(
-            (start, start), mission.cruise_speed_m_s, clearance, hover_s=0.0,
+            (start, start),
+            mission.cruise_speed_m_s,
+            clearance,
+            hover_s=SETTLE_AFTER_TAKEOFF_S,
             final_hover_s=options.hover_s,
         )
     return MissionPlan(
@@ -160,25 +164,33 @@ def fly(
 
 
 def flight_metrics(log: dict[str, np.ndarray], world: World, plan: MissionPlan) -> dict:
-    """Scoring from the truth in the log (never seen by the flight software)."""
+    """Scoring from the truth in the log (never seen by the flight software).
+
+    ``position_rms_m`` and ``cross_track_rms_m`` are over the mission's main phase (the route,
+    or the timed hover of a hover mission), after take-off and its settling; the take-off's
+    worst excursion is reported on its own.
+    """
     phase = log["phase"]
-    airborne = (phase == Phase.HOVER) | (phase == Phase.ROUTE)
-    if not airborne.any():
-        return {"hover_position_rms_m": None, "cross_track_rms_m": None}
-    truth = np.column_stack((log["x_m"], log["y_m"], log["z_m"]))[airborne]
-    ref = np.column_stack((log["ref_x_m"], log["ref_y_m"], log["ref_z_m"]))[airborne]
+    main = phase == Phase.ROUTE
+    airborne = main | (phase == Phase.HOVER) | (phase == Phase.TAKEOFF)
+    if not main.any():
+        return {"position_rms_m": None, "cross_track_rms_m": None}
+    truth = np.column_stack((log["x_m"], log["y_m"], log["z_m"]))
+    ref = np.column_stack((log["ref_x_m"], log["ref_y_m"], log["ref_z_m"]))
     error = np.linalg.norm(truth - ref, axis=1)
     route = np.array(plan.route_m)
-    cross = np.array([Mission.cross_track_m(route, p[:2]) for p in truth[::20]])
-    attitude = np.degrees(
-        np.abs(np.column_stack((log["roll_rad"], log["pitch_rad"]))[airborne])
-    )
-    estimate = np.column_stack((log["est_x_m"], log["est_y_m"]))[airborne]
+    cross = np.array([Mission.cross_track_m(route, p[:2]) for p in truth[main][::20]])
+    attitude = np.degrees(np.abs(np.column_stack((log["roll_rad"], log["pitch_rad"]))))
+    estimate = np.column_stack((log["est_x_m"], log["est_y_m"]))
+    horizontal_estimate_error = np.linalg.norm(estimate - truth[:, :2], axis=1)
     return {
-        "position_rms_m": float(np.sqrt(np.mean(error**2))),
-        "position_max_m": float(error.max()),
+        "position_rms_m": float(np.sqrt(np.mean(error[main] ** 2))),
+        "position_max_m": float(error[main].max()),
         "cross_track_rms_m": float(np.sqrt(np.mean(cross**2))),
-        "max_roll_pitch_deg": float(attitude.max()),
-        "estimate_error_max_m": float(np.linalg.norm(estimate - truth[:, :2], axis=1).max()),
-        "airborne_s": float(np.ptp(log["t_s"][airborne])) if airborne.sum() > 1 else 0.0,
+        "max_roll_pitch_deg": float(attitude[main].max()),
+        "takeoff_max_error_m": float(error[airborne & ~main].max())
+        if (airborne & ~main).any()
+        else None,
+        "estimate_error_max_m": float(np.nanmax(horizontal_estimate_error[airborne])),
+        "main_phase_s": float(np.ptp(log["t_s"][main])),
     }
