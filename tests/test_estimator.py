@@ -47,7 +47,7 @@ def run(
     mocap_queue = []
     for k in range(int(duration_s * 1000)):
         t = (k + 1) * 1e-3
-        p, v, a = trajectory(t)
+        p, _, a = trajectory(t)
         if k % 5 == 0:  # 200 Hz capture, delivered 30 ms later
             mocap_queue.append((t + DELAY_S, p + rng.normal(0, 1e-4, 3)))
         while mocap_queue and mocap_queue[0][0] <= t + 1e-9:
@@ -78,7 +78,7 @@ def test_biases_are_learnt_in_flight_without_the_rest_calibration():
 
 
 def test_dead_reckoning_through_a_two_second_dropout():
-    est, errors = run(10.0, dropout=(6.0, 8.0))
+    _, errors = run(10.0, dropout=(6.0, 8.0))
     inside = errors[(errors[:, 0] >= 6.0) & (errors[:, 0] < 8.0)]
     assert inside[:, 1].max() < 0.05
     # the reported uncertainty grows through the dropout and bounds the error
