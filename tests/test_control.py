@@ -27,14 +27,10 @@ def test_robust_term_always_opposes_the_sliding_variable(s):
 
 
 def test_projection_keeps_parameters_in_their_bounds():
-    lower, upper = np.array([0.011, 1.5, -0.05]), np.array([0.018, 5.5, 0.05])
     rng = np.random.default_rng(0)
-    for _ in range(100):
-        value = rng.normal(0.0, 10.0, 3)
-        projected = project(value, lower, upper)
-        assert np.all(projected >= lower) and np.all(projected <= upper)
-    inside = np.array([0.012, 3.0, 0.0])
-    np.testing.assert_array_equal(project(inside, lower, upper), inside)
+    for value in rng.normal(0.0, 10.0, 100):
+        assert 0.011 <= project(value, 0.011, 0.018) <= 0.018
+    assert project(0.012, 0.011, 0.018) == 0.012
 
 
 def test_adapted_parameters_stay_in_bounds_under_a_persistent_error():

@@ -9,7 +9,8 @@ body and the aerodynamics are live, no contacts.
 else; (b) plant: ``Plant.step`` (aerodynamics with ground effect in the compiled callback,
 ground ray casts, motor currents, ADC, IMU, motion capture, contact bookkeeping) plus
 writing every tick's sensor and truth row to a Parquet log. Timings are medians over
-repeats, wall clock, one process (one core).
+repeats, wall clock, one process (one core). (c) closed loop: a real hover flight (gravity
+on, take-off, hover, landing) with the flight software and the log, as `flapnav fly` runs it.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ class BenchResult:
     physics_rate_hz: float
     bare_us_per_step: float
     plant_us_per_step: float
+    closed_loop_us_per_step: float
 
     @property
     def ratio(self) -> float:
@@ -59,6 +61,9 @@ class BenchResult:
             "plant_us_per_step": self.plant_us_per_step,
             "plant_real_time_factor": self.real_time_factor(self.plant_us_per_step),
             "plant_over_bare": self.ratio,
+            "closed_loop_us_per_step": self.closed_loop_us_per_step,
+            "closed_loop_real_time_factor": self.real_time_factor(self.closed_loop_us_per_step),
+            "closed_loop_over_bare": self.closed_loop_us_per_step / self.bare_us_per_step,
         }
 
 
@@ -99,6 +104,16 @@ def _plant(world, params: RobotParams, volts: np.ndarray, log_dir: Path, seed: i
         return time.perf_counter() - start
 
 
+def _closed_loop(world, params: RobotParams, simulated_s: float, log_dir: Path, seed: int):
+    """A real hover flight (gravity on): plant + flight software + logging, µs per step."""
+    from flapnav.experiments.flight import FlightOptions, fly
+
+    options = FlightOptions(seed=seed, hover_s=simulated_s, figures=False)
+    result = fly(world, log_dir / "flight", options, params)
+    steps = result.metrics["flight_time_s"] / params.sim.physics_dt_s
+    return 1e6 * result.metrics["sim_wall_time_s"] / steps
+
+
 def run_bench(
     world_name: str = "hover",
     simulated_s: float = 2.0,
@@ -106,8 +121,8 @@ def run_bench(
     params: RobotParams | None = None,
     seed: int = 0,
 ) -> BenchResult:
-    params = params or RobotParams()
-    params = replace(params, terms=replace(params.terms, gravity=False))
+    flight_params = params or RobotParams()
+    params = replace(flight_params, terms=replace(flight_params.terms, gravity=False))
     world = load_world(world_name)
     xml = build_mjcf(params, world)
     nstep = params.sim.steps_per_tick
@@ -115,16 +130,19 @@ def run_bench(
     ticks = round(simulated_s / tick_dt)
     volts = _voltages(params, ticks, tick_dt)
     steps = ticks * nstep
-    bare, plant = [], []
+    bare, plant, closed = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         _plant(world, params, volts[:200], Path(tmp), seed)  # warm-up: compile and caches
+        _closed_loop(world, flight_params, 0.5, Path(tmp), seed)
         for _ in range(repeats):
             bare.append(_bare(xml, volts, nstep))
             plant.append(_plant(world, params, volts, Path(tmp), seed))
+            closed.append(_closed_loop(world, flight_params, simulated_s, Path(tmp), seed))
     return BenchResult(
         world_name,
         simulated_s,
         1.0 / params.sim.physics_dt_s,
         1e6 * float(np.median(bare)) / steps,
         1e6 * float(np.median(plant)) / steps,
+        float(np.median(closed)),
     )

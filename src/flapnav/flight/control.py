@@ -21,21 +21,24 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from flapnav.flight.config import FlightParams
-from flapnav.flight.filters import wingbeat_rejection
+from flapnav.flight.filters import _cascade_step, wingbeat_rejection
 from flapnav.flight.waveform import WingKinematics
 
 
-def project(value: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """Projection onto the box of known parameter bounds."""
-    return np.minimum(np.maximum(value, lower), upper)
+@numba.njit(cache=True)
+def project(value: float, lower: float, upper: float) -> float:
+    """Projection of an adapted parameter onto its known bounds."""
+    return min(max(value, lower), upper)
 
 
-def robust_term(s: float | np.ndarray, h: float | np.ndarray, epsilon: float | np.ndarray):
+@numba.njit(cache=True)
+def robust_term(s: float, h: float, epsilon: float) -> float:
     """−h²·s/(4ε): the smooth robust feedback of ARC (always opposes s)."""
-    return -(np.asarray(h) ** 2) * s / (4.0 * np.asarray(epsilon))
+    return -h * h * s / (4.0 * epsilon)
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -69,23 +72,173 @@ class ControlState:
     s_w: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
+# packed parameters of the compiled control law
+(P_G, P_KU, P_I, P_KW, P_KP, P_KV, P_AMAX, P_TILT, P_KS, P_KLZ, P_HZ, P_EZ, P_GZ, P_THMIN,
+ P_THMAX, P_KATT, P_KLW, P_HW, P_EW, P_GW, P_TRIM, P_DT, P_V0) = (
+    0, 1, 2, 5, 8, 11, 14, 15, 16, 17, 18, 19, 20, 23, 26, 29, 32, 35, 38, 41, 44, 47, 48)
+P_SIZE = 49
+# controller memory
+M_THETA, M_TRIM, M_WPREV, M_WDOT, M_HAS_PREV, M_SZ, M_SW = 0, 3, 6, 9, 12, 13, 14
+M_SIZE = 17
+
+
+@numba.njit(cache=True)
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@numba.njit(cache=True)
+def arc_update(
+    P: np.ndarray,
+    M: np.ndarray,
+    ref: np.ndarray,
+    position: np.ndarray,
+    velocity_raw: np.ndarray,
+    q: np.ndarray,
+    omega: np.ndarray,
+    v_sos: np.ndarray,
+    v_state: np.ndarray,
+    e_sos: np.ndarray,
+    e_state: np.ndarray,
+    adapt: bool,
+    adapt_altitude: bool,
+    out: np.ndarray,
+) -> None:
+    """The control law (see the module docstring); ``out`` = (V_s, δV, V_b, σ) unclipped.
+
+    ``ref`` = (position 3, velocity 3, acceleration 3, yaw)."""
+    g = P[P_G]
+    velocity = np.empty(3)
+    _cascade_step(v_sos, v_state, velocity_raw, velocity)
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    r = np.empty((3, 3))
+    r[0, 0] = 1 - 2 * (y * y + z * z)
+    r[0, 1] = 2 * (x * y - w * z)
+    r[0, 2] = 2 * (x * z + w * y)
+    r[1, 0] = 2 * (x * y + w * z)
+    r[1, 1] = 1 - 2 * (x * x + z * z)
+    r[1, 2] = 2 * (y * z - w * x)
+    r[2, 0] = 2 * (x * z - w * y)
+    r[2, 1] = 2 * (y * z + w * x)
+    r[2, 2] = 1 - 2 * (x * x + y * y)
+
+    # outer loop: desired acceleration → desired thrust direction
+    ax = ref[6] + P[P_KP] * (ref[0] - position[0]) + P[P_KV] * (ref[3] - velocity[0])
+    ay = ref[7] + P[P_KP + 1] * (ref[1] - position[1]) + P[P_KV + 1] * (ref[4] - velocity[1])
+    horizontal = math.hypot(ax, ay)
+    if horizontal > P[P_AMAX]:
+        ax *= P[P_AMAX] / horizontal
+        ay *= P[P_AMAX] / horizontal
+    norm = math.sqrt(ax * ax + ay * ay + g * g)
+    t0, t1, t2 = ax / norm, ay / norm, g / norm
+    if math.acos(min(1.0, t2)) > P[P_TILT]:
+        h = max(1e-9, math.hypot(t0, t1))
+        t0 = math.sin(P[P_TILT]) * t0 / h
+        t1 = math.sin(P[P_TILT]) * t1 / h
+        t2 = math.cos(P[P_TILT])
+
+    # altitude ARC: m·ṡ_z = K_z·V_s + Φᵀ·(m, V_0, d)
+    k_s = P[P_KS]
+    e_z = position[2] - ref[2]
+    e_zdot = velocity[2] - ref[5]
+    s_z = velocity[2] - (ref[5] - k_s * e_z)
+    z_ddot_eq = ref[8] - k_s * e_zdot
+    k_z = P[P_KU] * max(0.3, r[2, 2])
+    phi0, phi1, phi2 = -(g + z_ddot_eq), -k_z, 1.0
+    theta = M[M_THETA : M_THETA + 3]
+    u_z = -(phi0 * theta[0] + phi1 * theta[1] + phi2 * theta[2]) - P[P_KLZ] * s_z
+    u_z += robust_term(s_z, P[P_HZ], P[P_EZ])
+    out[0] = u_z / k_z
+    if adapt and adapt_altitude:
+        for k, phi in enumerate((phi0, phi1, phi2)):
+            value = theta[k] + P[P_DT] * P[P_GZ + k] * phi * s_z
+            theta[k] = project(value, P[P_THMIN + k], P[P_THMAX + k])
+    M[M_SZ] = s_z
+
+    # attitude ARC: desired frame (thrust direction, heading), error e_R, rate loop on s_ω
+    yaw = ref[9]
+    b20, b21, b22 = _cross(t0, t1, t2, math.cos(yaw), math.sin(yaw), 0.0)
+    n = math.sqrt(b20 * b20 + b21 * b21 + b22 * b22)
+    b20, b21, b22 = b20 / n, b21 / n, b22 / n
+    b10, b11, b12 = _cross(b20, b21, b22, t0, t1, t2)
+    d = np.empty((3, 3))
+    d[0, 0], d[1, 0], d[2, 0] = b10, b11, b12
+    d[0, 1], d[1, 1], d[2, 1] = b20, b21, b22
+    d[0, 2], d[1, 2], d[2, 2] = t0, t1, t2
+    e_mat = d.T @ r - r.T @ d
+    e_raw = np.empty(3)
+    e_raw[0] = 0.5 * e_mat[2, 1]
+    e_raw[1] = 0.5 * e_mat[0, 2]
+    e_raw[2] = 0.5 * e_mat[1, 0]
+    e_r = np.empty(3)
+    _cascade_step(e_sos, e_state, e_raw, e_r)
+    inertia = P[P_I : P_I + 3]
+    iw0, iw1, iw2 = inertia[0] * omega[0], inertia[1] * omega[1], inertia[2] * omega[2]
+    gyro0, gyro1, gyro2 = _cross(omega[0], omega[1], omega[2], iw0, iw1, iw2)
+    gyroscopic = (gyro0, gyro1, gyro2)
+    for k in range(3):
+        omega_eq = -P[P_KATT + k] * e_r[k]
+        if M[M_HAS_PREV] > 0.0:
+            raw = (omega_eq - M[M_WPREV + k]) / P[P_DT]
+            M[M_WDOT + k] += 0.2 * (raw - M[M_WDOT + k])
+        M[M_WPREV + k] = omega_eq
+        s_w = omega[k] - omega_eq
+        torque = inertia[k] * M[M_WDOT + k] + gyroscopic[k] - M[M_TRIM + k]
+        torque += robust_term(s_w, P[P_HW + k], P[P_EW + k]) - P[P_KLW + k] * s_w
+        out[1 + k] = torque / P[P_KW + k]
+        if adapt:
+            value = M[M_TRIM + k] + P[P_DT] * P[P_GW + k] * s_w
+            M[M_TRIM + k] = project(value, -P[P_TRIM + k], P[P_TRIM + k])
+        M[M_SW + k] = s_w
+    M[M_HAS_PREV] = 1.0
+
+
+def pack_controller_params(params: FlightParams) -> np.ndarray:
+    m, alt, att, pos = params.model, params.altitude, params.attitude, params.position
+    P = np.zeros(P_SIZE)
+    P[P_G] = m.gravity_m_s2
+    P[P_KU] = m.thrust_per_volt_n_per_v
+    P[P_V0] = m.thrust_offset_v
+    P[P_I : P_I + 3] = m.inertia_kg_m2
+    P[P_KW : P_KW + 3] = (
+        m.roll_torque_n_m_per_v,
+        m.pitch_torque_n_m_per_v,
+        m.yaw_torque_n_m_per_split,
+    )
+    P[P_KP : P_KP + 3] = pos.k_position_per_s2
+    P[P_KV : P_KV + 3] = pos.k_velocity_per_s
+    P[P_AMAX] = pos.max_accel_m_s2
+    P[P_TILT] = att.max_tilt_rad
+    P[P_KS] = alt.k_surface_per_s
+    P[P_KLZ] = alt.k_linear_n_s_per_m
+    P[P_HZ] = alt.h_bound_n
+    P[P_EZ] = alt.epsilon_n_m_s
+    P[P_GZ : P_GZ + 3] = alt.gamma
+    P[P_THMIN : P_THMIN + 3] = alt.theta_min
+    P[P_THMAX : P_THMAX + 3] = alt.theta_max
+    P[P_KATT : P_KATT + 3] = att.k_attitude_per_s
+    P[P_KLW : P_KLW + 3] = att.k_linear_n_m_s
+    P[P_HW : P_HW + 3] = att.h_bound_n_m
+    P[P_EW : P_EW + 3] = att.epsilon_n_m_s
+    P[P_GW : P_GW + 3] = att.gamma
+    P[P_TRIM : P_TRIM + 3] = att.trim_bound_n_m
+    P[P_DT] = 1.0 / params.rates.control_hz
+    return P
+
+
 class AdaptiveRobustController:
     """ARC for altitude and attitude/lateral/heading; call `update` at the control rate."""
 
     def __init__(self, params: FlightParams) -> None:
         self.params = params
-        m, alt, att = params.model, params.altitude, params.attitude
+        m = params.model
         self.dt = 1.0 / params.rates.control_hz
-        self.inertia = np.array(m.inertia_kg_m2)
         self.k_omega = np.array(
             [m.roll_torque_n_m_per_v, m.pitch_torque_n_m_per_v, m.yaw_torque_n_m_per_split]
         )
-        self.theta_min = np.array(alt.theta_min)
-        self.theta_max = np.array(alt.theta_max)
-        self.trim_bound = np.array(att.trim_bound_n_m)
-        self.state = ControlState(
-            theta_z=np.array([m.mass_kg, m.thrust_offset_v, 0.0]), trims_n_m=np.zeros(3)
-        )
+        self._P = pack_controller_params(params)
+        self._M = np.zeros(M_SIZE)
+        self._M[M_THETA : M_THETA + 3] = (m.mass_kg, m.thrust_offset_v, 0.0)
         # the body rocks at the wingbeat: its velocity and attitude error are filtered
         # (notches at the wingbeat frequency and its harmonic, then a low-pass)
         rate = params.rates
@@ -95,10 +248,25 @@ class AdaptiveRobustController:
         self._attitude_filter = wingbeat_rejection(
             m.flap_frequency_hz, rate.control_hz, 3, rate.rate_filter_hz
         )
-        self._omega_eq_prev: np.ndarray | None = None
-        self._omega_eq_dot = np.zeros(3)
+        self._ref = np.zeros(10)
+        self._out = np.zeros(4)
         self.adapting = True
         self.adapting_altitude = True
+
+    @property
+    def state(self) -> ControlState:
+        M = self._M
+        return ControlState(
+            theta_z=M[M_THETA : M_THETA + 3].copy(),
+            trims_n_m=M[M_TRIM : M_TRIM + 3].copy(),
+            s_z=float(M[M_SZ]),
+            s_w=M[M_SW : M_SW + 3].copy(),
+        )
+
+    @property
+    def memory(self) -> np.ndarray:
+        """Adapted parameters (m, V_0, d, trims) as a live array, for logging."""
+        return self._M
 
     def update(
         self,
@@ -108,84 +276,28 @@ class AdaptiveRobustController:
         quat_wxyz: np.ndarray,
         omega_body_rad_s: np.ndarray,
     ) -> WingKinematics:
-        p = self.params
-        m, alt, att, pos = p.model, p.altitude, p.attitude, p.position
-        g = m.gravity_m_s2
-        rotation = quat_to_matrix(quat_wxyz)
-        velocity_m_s = self._velocity_filter.step(velocity_m_s)
-
-        # outer loop: desired acceleration → desired thrust direction
-        e_p = reference.position_m - position_m
-        e_v = reference.velocity_m_s - velocity_m_s
-        accel = reference.accel_m_s2 + np.array(pos.k_position_per_s2) * e_p
-        accel += np.array(pos.k_velocity_per_s) * e_v
-        horizontal = math.hypot(accel[0], accel[1])
-        if horizontal > pos.max_accel_m_s2:
-            accel[:2] *= pos.max_accel_m_s2 / horizontal
-        thrust_dir = np.array([accel[0], accel[1], g])
-        thrust_dir /= np.linalg.norm(thrust_dir)
-        tilt = math.acos(min(1.0, thrust_dir[2]))
-        if tilt > att.max_tilt_rad:
-            horizontal_dir = thrust_dir[:2] / max(1e-9, math.hypot(*thrust_dir[:2]))
-            thrust_dir = np.array(
-                [
-                    *(math.sin(att.max_tilt_rad) * horizontal_dir),
-                    math.cos(att.max_tilt_rad),
-                ]
-            )
-
-        # altitude ARC
-        e_z = position_m[2] - reference.position_m[2]
-        e_zdot = velocity_m_s[2] - reference.velocity_m_s[2]
-        k_s = alt.k_surface_per_s
-        z_dot_eq = reference.velocity_m_s[2] - k_s * e_z
-        z_ddot_eq = reference.accel_m_s2[2] - k_s * e_zdot
-        s_z = velocity_m_s[2] - z_dot_eq
-        cos_tilt = max(0.3, rotation[2, 2])
-        k_z = m.thrust_per_volt_n_per_v * cos_tilt
-        phi_z = np.array([-(g + z_ddot_eq), -k_z, 1.0])
-        theta = self.state.theta_z
-        u_z = -phi_z @ theta - alt.k_linear_n_s_per_m * s_z
-        u_z += robust_term(s_z, alt.h_bound_n, alt.epsilon_n_m_s)
-        amplitude_v = u_z / k_z
-        if self.adapting and self.adapting_altitude:
-            theta = project(
-                theta + self.dt * np.array(alt.gamma) * phi_z * s_z,
-                self.theta_min,
-                self.theta_max,
-            )
-            self.state.theta_z = theta
-
-        # attitude ARC
-        yaw = reference.yaw_rad
-        heading = np.array([math.cos(yaw), math.sin(yaw), 0.0])
-        b2 = np.cross(thrust_dir, heading)
-        b2 /= np.linalg.norm(b2)
-        b1 = np.cross(b2, thrust_dir)
-        desired = np.column_stack((b1, b2, thrust_dir))
-        error_matrix = desired.T @ rotation - rotation.T @ desired
-        e_r = 0.5 * np.array([error_matrix[2, 1], error_matrix[0, 2], error_matrix[1, 0]])
-        e_r = self._attitude_filter.step(e_r)
-        omega_eq = -np.array(att.k_attitude_per_s) * e_r
-        if self._omega_eq_prev is not None:
-            raw = (omega_eq - self._omega_eq_prev) / self.dt
-            self._omega_eq_dot += 0.2 * (raw - self._omega_eq_dot)
-        self._omega_eq_prev = omega_eq
-        s_w = omega_body_rad_s - omega_eq
-        inertia = self.inertia
-        torque = inertia * self._omega_eq_dot + np.cross(
-            omega_body_rad_s, inertia * omega_body_rad_s
+        ref = self._ref
+        ref[0:3] = reference.position_m
+        ref[3:6] = reference.velocity_m_s
+        ref[6:9] = reference.accel_m_s2
+        ref[9] = reference.yaw_rad
+        for f in (self._velocity_filter, self._attitude_filter):
+            f.prime(np.asarray(velocity_m_s) if f is self._velocity_filter else np.zeros(3))
+        arc_update(
+            self._P,
+            self._M,
+            ref,
+            np.asarray(position_m, dtype=float),
+            np.asarray(velocity_m_s, dtype=float),
+            np.asarray(quat_wxyz, dtype=float),
+            np.asarray(omega_body_rad_s, dtype=float),
+            self._velocity_filter.sos,
+            self._velocity_filter.state,
+            self._attitude_filter.sos,
+            self._attitude_filter.state,
+            self.adapting,
+            self.adapting_altitude,
+            self._out,
         )
-        torque -= self.state.trims_n_m
-        torque -= np.array(att.k_linear_n_m_s) * s_w
-        torque += robust_term(s_w, np.array(att.h_bound_n_m), np.array(att.epsilon_n_m_s))
-        inputs = torque / self.k_omega
-        if self.adapting:
-            self.state.trims_n_m = project(
-                self.state.trims_n_m + self.dt * np.array(att.gamma) * s_w,
-                -self.trim_bound,
-                self.trim_bound,
-            )
-        self.state.s_z = s_z
-        self.state.s_w = s_w
-        return WingKinematics(amplitude_v, inputs[0], inputs[1], inputs[2]).clipped()
+        o = self._out
+        return WingKinematics(o[0], o[1], o[2], o[3]).clipped()

@@ -7,8 +7,22 @@ the controller must not chase: a notch at the wingbeat frequency and a low-pass 
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from scipy import signal
+
+
+@numba.njit(cache=True)
+def _cascade_step(sos: np.ndarray, state: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """One sample through the sections (direct form II transposed), all channels."""
+    for c in range(x.shape[0]):
+        value = x[c]
+        for k in range(sos.shape[0]):
+            y = sos[k, 0] * value + state[k, 0, c]
+            state[k, 0, c] = sos[k, 1] * value - sos[k, 4] * y + state[k, 1, c]
+            state[k, 1, c] = sos[k, 2] * value - sos[k, 5] * y
+            value = y
+        out[c] = value
 
 
 class Biquads:
@@ -31,17 +45,28 @@ class Biquads:
             x = y
         self._primed = True
 
+    @property
+    def sos(self) -> np.ndarray:
+        return self._sos
+
+    @property
+    def state(self) -> np.ndarray:
+        """The live filter state (sections × 2 × channels), for compiled callers."""
+        return self._state
+
+    def prime(self, value: np.ndarray) -> None:
+        """Reset to steady state at ``value`` unless already running."""
+        if not self._primed:
+            self.reset(value)
+
     def step(self, x: np.ndarray) -> np.ndarray:
+        """Filter one sample of every channel; returns a new array."""
         x = np.asarray(x, dtype=float)
         if not self._primed:
             self.reset(x)
-        for k, (b0, b1, b2, _a0, a1, a2) in enumerate(self._sos):
-            z = self._state[k]
-            y = b0 * x + z[0]
-            z[0] = b1 * x - a1 * y + z[1]
-            z[1] = b2 * x - a2 * y
-            x = y
-        return x
+        out = np.empty(x.shape[0])
+        _cascade_step(self._sos, self._state, x, out)
+        return out
 
 
 def lowpass(cutoff_hz: float, rate_hz: float, width: int, order: int = 2) -> Biquads:

@@ -90,7 +90,10 @@ class FlightSoftware:
         self._tick += 1
         self._log(frame.t_s)
         left, right = wing_voltages(
-            frame.t_s + self.tick_dt_s, self.params.model.flap_frequency_hz, self.kinematics
+            frame.t_s + self.tick_dt_s,
+            self.params.model.flap_frequency_hz,
+            self.kinematics,
+            clip=False,
         )
         return MotorCommand(left, right)
 
@@ -114,6 +117,4 @@ class FlightSoftware:
         k = self.kinematics
         row[10], row[11], row[12], row[13] = k.amplitude_v, k.differential_v, k.bias_v, k.split
         row[14] = float(self.mission.phase)
-        state = self.controller.state
-        row[15:18] = state.theta_z
-        row[18:21] = state.trims_n_m
+        row[15:21] = self.controller.memory[0:6]  # adapted (m, V_0, d) and trims

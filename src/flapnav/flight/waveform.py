@@ -56,10 +56,11 @@ def split_cosine(phase: float, amplitude_v: float, bias_v: float, first_fraction
 
 
 def wing_voltages(
-    t_s: float, frequency_hz: float, kinematics: WingKinematics
+    t_s: float, frequency_hz: float, kinematics: WingKinematics, clip: bool = True
 ) -> tuple[float, float]:
-    """(left, right) drive voltages at time ``t_s``; inputs clipped to their ranges."""
-    k = kinematics.clipped()
+    """(left, right) drive voltages at time ``t_s``; inputs clipped to their ranges (pass
+    ``clip=False`` for kinematics already clipped, as the controller's are)."""
+    k = kinematics.clipped() if clip else kinematics
     phase = (t_s * frequency_hz) % 1.0
     left = split_cosine(phase, k.amplitude_v + k.differential_v, k.bias_v, 0.5 - k.split)
     right = split_cosine(phase, k.amplitude_v - k.differential_v, k.bias_v, 0.5 + k.split)
