@@ -58,11 +58,11 @@ class BodyParams:
         (21.4402e-9, 2.2204e-9, 19.2209e-9, 0.0, -0.0001e-9, 0.1968e-9),
     )
     # Collision shape of the torso: a box around the electronics and gearboxes.
-    torso_half_size_m: Vec3 = (0.012, 0.010, 0.020)
-    torso_center_m: Vec3 = (0.0, 0.0, -0.004)
+    torso_half_size_m: Vec3 = (0.012, 0.010, 0.014)
+    torso_center_m: Vec3 = (0.0, 0.0, -0.002)
     # Landing gear: a ring under the torso (paper: 12 cm), made of capsule segments.
     landing_ring_diameter_m: float = 0.12
-    landing_ring_height_m: float = -0.030  # ring plane below the body origin
+    landing_ring_height_m: float = -0.020  # ring plane below the body origin
     landing_ring_tube_radius_m: float = 0.0015
     landing_ring_segments: int = 12
     landing_strut_count: int = 4
@@ -70,6 +70,11 @@ class BodyParams:
     @property
     def total_mass_kg(self) -> float:
         return self.torso.mass_kg + 2.0 * (self.leading_edge.mass_kg + self.wing.mass_kg)
+
+    @property
+    def gear_drop_m(self) -> float:
+        """From the body origin down to the bottom of the landing ring."""
+        return -self.landing_ring_height_m + self.landing_ring_tube_radius_m
 
 
 @dataclass(frozen=True)
@@ -314,6 +319,11 @@ class RobotParams:
     contact: ContactParams = field(default_factory=ContactParams)
     terms: Terms = field(default_factory=Terms)
     sim: SimParams = field(default_factory=SimParams)
+
+
+def rest_stroke_plane_height_m(params: RobotParams) -> float:
+    """Height of the stroke plane above the ground when the robot stands on its gear."""
+    return params.body.gear_drop_m + params.joints.stroke_plane_height_m
 
 
 def load_params(path: str | Path | None = None) -> RobotParams:

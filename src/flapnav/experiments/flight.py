@@ -23,7 +23,7 @@ from flapnav.flight.mission import Mission, MissionPlan, Phase
 from flapnav.flight.software import FLIGHT_COLUMNS, FlightSoftware
 from flapnav.frames import MotorCommand
 from flapnav.logs import LogWriter, write_json_atomic
-from flapnav.params import RobotParams
+from flapnav.params import RobotParams, rest_stroke_plane_height_m
 from flapnav.sim.plant import ROW_COLUMNS, Plant
 from flapnav.sim.randomize import randomize
 from flapnav.world import World
@@ -31,6 +31,7 @@ from flapnav.world import World
 LOG_COLUMNS = ROW_COLUMNS + FLIGHT_COLUMNS
 CHECKPOINT_ROWS = 60_000  # a killed run keeps all but the last ≤ 30 s of its log
 SETTLE_AFTER_TAKEOFF_S = 2.0  # hover missions: settle (trims adapt) before the timed hover
+SETTLE_AFTER_LANDING_S = 0.25  # motors off on the ground before the flight ends
 
 
 class Status(enum.StrEnum):
@@ -61,20 +62,24 @@ class FlightResult:
     log: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
 
 
-def mission_plan(world: World, options: FlightOptions, chord_m: float) -> MissionPlan:
+def mission_plan(world: World, options: FlightOptions) -> MissionPlan:
+    """The flight plan from the world's mission and the robot's nominal design geometry."""
+    design = RobotParams()
     mission = world.mission
-    clearance = mission.clearance_chords * chord_m
+    clearance = mission.clearance_chords * design.wing.mean_chord_m
+    rest = rest_stroke_plane_height_m(design)
     if options.hover_s is not None:
         start = tuple(mission.start_m)
         return MissionPlan(
             (start, start),
             mission.cruise_speed_m_s,
             clearance,
+            rest,
             hover_s=SETTLE_AFTER_TAKEOFF_S,
             final_hover_s=options.hover_s,
         )
     return MissionPlan(
-        tuple(tuple(p) for p in mission.route_m()), mission.cruise_speed_m_s, clearance
+        tuple(tuple(p) for p in mission.route_m()), mission.cruise_speed_m_s, clearance, rest
     )
 
 
@@ -94,7 +99,7 @@ def fly(
         params = randomize(params, rng)
     out_dir.mkdir(parents=True, exist_ok=True)
     world.write_copy(out_dir / "world.toml")
-    plan = mission_plan(world, options, params.wing.mean_chord_m)
+    plan = mission_plan(world, options)
     mission = Mission(plan)
     software = FlightSoftware(flight_params, mission)
     time_limit = options.time_limit_s or (
@@ -123,7 +128,7 @@ def fly(
             if plant.contacts.torso:
                 status = Status.CRASHED
                 break
-            if mission.phase == Phase.DONE:
+            if mission.done_for_s(frame.t_s) >= SETTLE_AFTER_LANDING_S:
                 status = Status.REACHED_GOAL if mission.reached_goal else Status.TIME_LIMIT
                 break
     except KeyboardInterrupt:

@@ -18,6 +18,9 @@ import numpy as np
 from flapnav.flight.control import Reference
 
 
+TOUCHDOWN_MARGIN_M = 0.003  # back within this of the resting height: landed
+
+
 class Phase(enum.IntEnum):
     WAIT = 0  # no pose yet
     TAKEOFF = 1
@@ -34,12 +37,12 @@ class MissionPlan:
     route_m: tuple[tuple[float, float], ...]  # start, waypoints..., goal
     cruise_speed_m_s: float
     clearance_m: float  # stroke plane above the ground
+    rest_stroke_plane_m: float  # the robot's geometry: stroke plane above the ground at rest
     hover_s: float = 1.0  # hover after take-off before moving on
     final_hover_s: float = 0.0  # hover at the goal (hover missions: their duration)
     land: bool = True
     climb_speed_m_s: float = 0.05
     goal_tolerance_m: float = 0.03
-    rest_stroke_plane_m: float = 0.0505  # firmware geometry: stroke plane above the ground at rest
 
 
 class Mission:
@@ -123,8 +126,8 @@ class Mission:
         if self.phase == Phase.LAND:
             z = self.cruise_z - plan.climb_speed_m_s * tau
             touchdown = self._z_start - 0.01
-            if z <= touchdown:
-                self._enter(Phase.DONE, t_s)
+            if position_m[2] <= self._z_start + TOUCHDOWN_MARGIN_M or z <= touchdown - 0.02:
+                self._enter(Phase.DONE, t_s)  # on the gear again (or pressing down): motors off
             return Reference(
                 np.array([*self._hold_xy, max(z, touchdown)]),
                 np.array([0.0, 0.0, -plan.climb_speed_m_s]),
@@ -139,6 +142,10 @@ class Mission:
     @property
     def motors_off(self) -> bool:
         return self.phase in (Phase.WAIT, Phase.DONE)
+
+    def done_for_s(self, t_s: float) -> float:
+        """How long the mission has been over (0 while it is not)."""
+        return t_s - self._t_phase if self.phase == Phase.DONE else 0.0
 
     def route_distance_m(self) -> float:
         return float(self._cumulative[-1])

@@ -79,9 +79,7 @@ def start_position_m(params: RobotParams, world: World) -> tuple[float, float, f
     ground = surface_height_below(world, x, y)
     if not math.isfinite(ground):
         ground = 0.0
-    body = params.body
-    z = ground - body.landing_ring_height_m + body.landing_ring_tube_radius_m
-    return (x, y, z + LANDING_CLEARANCE_M)
+    return (x, y, ground + params.body.gear_drop_m + LANDING_CLEARANCE_M)
 
 
 def _world_geoms(
