@@ -50,6 +50,7 @@ class FlightOptions:
     seed: int = 0
     hover_s: float | None = None
     randomize: bool = False
+    sense: bool = False  # wing-loading perception drives altitude and wall avoidance
     time_limit_s: float | None = None  # default: the world's mission time limit
     figures: bool = True
 
@@ -66,21 +67,25 @@ def mission_plan(world: World, options: FlightOptions) -> MissionPlan:
     """The flight plan from the world's mission and the robot's nominal design geometry."""
     design = RobotParams()
     mission = world.mission
-    clearance = mission.clearance_chords * design.wing.mean_chord_m
-    rest = rest_stroke_plane_height_m(design)
+    chord = design.wing.mean_chord_m
+    geometry = {
+        "cruise_speed_m_s": mission.cruise_speed_m_s,
+        "clearance_m": mission.clearance_chords * chord,
+        "rest_stroke_plane_m": rest_stroke_plane_height_m(design),
+        "stroke_plane_offset_m": design.joints.stroke_plane_height_m,
+        "chord_m": chord,
+        "sense_ground": options.sense,
+        "avoid_walls": options.sense,
+    }
     if options.hover_s is not None:
         start = tuple(mission.start_m)
         return MissionPlan(
             (start, start),
-            mission.cruise_speed_m_s,
-            clearance,
-            rest,
             hover_s=SETTLE_AFTER_TAKEOFF_S,
             final_hover_s=options.hover_s,
+            **geometry,
         )
-    return MissionPlan(
-        tuple(tuple(p) for p in mission.route_m()), mission.cruise_speed_m_s, clearance, rest
-    )
+    return MissionPlan(tuple(tuple(p) for p in mission.route_m()), **geometry)
 
 
 def fly(

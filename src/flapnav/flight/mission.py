@@ -1,9 +1,14 @@
-"""Missions the controller flies: take off, hover, follow a route of waypoints, land.
+"""The mission state machine: take off, (search the ground), hover, follow the route, land.
 
-A small state machine produces the controller's `Reference` from the estimate and the
-mission. Heights are relative to where the robot rested at the start: the firmware knows its
-own geometry (the stroke plane's height above the ground when standing on its landing gear)
-and flies its stroke plane at the mission's clearance above that ground.
+It produces the controller's `Reference` from the estimate, and composes the navigation
+behaviours (`flapnav.flight.navigation`): with ``sense_ground`` the altitude comes from the
+terrain follower (ground search first: climb out of ground effect, descend until the ground
+is confirmed), otherwise from the height the robot rested at (flat world); with
+``avoid_walls`` confirmed strikes make the wall avoider retreat and shift the route.
+
+Heights: the robot knows its own geometry — the stroke plane's height above its body origin
+and above the ground when it stands on its landing gear — and flies its stroke plane at the
+mission's clearance above the ground.
 """
 
 from __future__ import annotations
@@ -11,12 +16,19 @@ from __future__ import annotations
 import enum
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from flapnav.flight.control import Reference
-
+from flapnav.flight.events import ClearanceEstimate, CollisionEvent
+from flapnav.flight.navigation import (
+    AvoidParams,
+    Obstacle,
+    TerrainFollower,
+    TerrainParams,
+    WallAvoider,
+)
 
 TOUCHDOWN_MARGIN_M = 0.003  # back within this of the resting height: landed
 
@@ -28,6 +40,7 @@ class Phase(enum.IntEnum):
     ROUTE = 3
     LAND = 4
     DONE = 5
+    GROUND_SEARCH = 6
 
 
 @dataclass(frozen=True)
@@ -38,33 +51,54 @@ class MissionPlan:
     cruise_speed_m_s: float
     clearance_m: float  # stroke plane above the ground
     rest_stroke_plane_m: float  # the robot's geometry: stroke plane above the ground at rest
-    hover_s: float = 1.0  # hover after take-off before moving on
+    stroke_plane_offset_m: float  # the robot's geometry: stroke plane above the body origin
+    chord_m: float
+    hover_s: float = 1.0  # hover after take-off (or ground search) before moving on
     final_hover_s: float = 0.0  # hover at the goal (hover missions: their duration)
     land: bool = True
     climb_speed_m_s: float = 0.05
     goal_tolerance_m: float = 0.03
+    sense_ground: bool = False
+    avoid_walls: bool = False
+    terrain: TerrainParams = field(default_factory=TerrainParams)
+    avoid: AvoidParams = field(default_factory=AvoidParams)
 
 
 class Mission:
-    """Reference generator. ``update(t, estimate position)`` → Reference."""
+    """Reference generator: ``update(t, estimated position)`` → Reference, at the control
+    rate; ``on_wingbeat`` / ``on_collision`` take perception's reports."""
 
     def __init__(self, plan: MissionPlan) -> None:
         self.plan = plan
         self.phase = Phase.WAIT
         self._t_phase = 0.0
-        self._ground_z: float | None = None
+        self._t_last = 0.0
         self._z_start = 0.0
+        self._start_ground_z = 0.0
+        self._hold_xy = np.array(plan.route_m[0], dtype=float)
         self._route = np.array(plan.route_m, dtype=float)
         lengths = np.linalg.norm(np.diff(self._route, axis=0), axis=1)
         self._cumulative = np.concatenate(([0.0], np.cumsum(lengths)))
-        self._route_s0 = 0.0
+        self.progress_m = 0.0
         self.reached_goal = False
+        self._t_goal = 0.0
+        self.terrain = TerrainFollower(plan.terrain, plan.chord_m)
+        self.avoider = WallAvoider(plan.avoid)
+        self._position = np.zeros(3)
 
-    @property
-    def cruise_z(self) -> float:
-        assert self._ground_z is not None
-        return self._ground_z + self.plan.clearance_m
+    # --- perception's reports -------------------------------------------------------------
+    def on_wingbeat(self, estimate: ClearanceEstimate | None) -> None:
+        if self.plan.sense_ground and self.phase not in (Phase.WAIT, Phase.TAKEOFF, Phase.DONE):
+            stroke_plane_z = self._position[2] + self.plan.stroke_plane_offset_m
+            self.terrain.on_wingbeat(estimate, stroke_plane_z, self._position[:2])
 
+    def on_collision(self, event: CollisionEvent) -> Obstacle | None:
+        if not self.plan.avoid_walls or self.phase not in (Phase.ROUTE, Phase.HOVER):
+            return None
+        _, travel = self._point(self.progress_m)
+        return self.avoider.on_collision(event, self._position, travel, self.progress_m)
+
+    # --- geometry -------------------------------------------------------------------------
     def _point(self, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
         """Position and unit direction on the route at a distance along it."""
         total = self._cumulative[-1]
@@ -78,66 +112,109 @@ class Mission:
         direction = seg / length if length > 0 else np.array([1.0, 0.0])
         return self._route[k] + direction * (d - self._cumulative[k]), direction
 
+    def ground_z(self) -> float:
+        """The believed ground height below the robot (world z)."""
+        if self.plan.sense_ground and self.terrain.ground_z is not None:
+            return self.terrain.ground_z
+        return self._start_ground_z
+
+    def _cruise_z(self) -> float:
+        """Body-origin height that puts the stroke plane at the clearance above the ground."""
+        return self.ground_z() + self.plan.clearance_m - self.plan.stroke_plane_offset_m
+
     def _enter(self, phase: Phase, t_s: float) -> None:
         self.phase = phase
         self._t_phase = t_s
 
+    # --- the state machine ----------------------------------------------------------------
     def update(self, t_s: float, position_m: np.ndarray) -> Reference:
         plan = self.plan
+        dt = max(0.0, t_s - self._t_last)
+        self._t_last = t_s
+        self._position = np.asarray(position_m, dtype=float).copy()
         if self.phase == Phase.WAIT:
-            # the body frame's height above the ground at rest, from firmware geometry
             self._z_start = float(position_m[2])
-            self._ground_z = self._z_start - plan.rest_stroke_plane_m
+            self._start_ground_z = (
+                self._z_start + plan.stroke_plane_offset_m - plan.rest_stroke_plane_m
+            )
             self._hold_xy = position_m[:2].copy()
             self._enter(Phase.TAKEOFF, t_s)
         tau = t_s - self._t_phase
-        yaw = self._yaw()
         if self.phase == Phase.TAKEOFF:
-            rise = self.cruise_z - self._z_start
-            z = self._z_start + min(rise, plan.climb_speed_m_s * tau)
-            vz = plan.climb_speed_m_s if z < self.cruise_z else 0.0
-            if z >= self.cruise_z and tau > 0.5:
+            if plan.sense_ground:
+                top = (
+                    self._start_ground_z
+                    + plan.terrain.search_clearance_chords * plan.chord_m
+                    - plan.stroke_plane_offset_m
+                )
+            else:
+                top = self._cruise_z()
+            z = self._z_start + min(top - self._z_start, plan.climb_speed_m_s * tau)
+            vz = plan.climb_speed_m_s if z < top else 0.0
+            if z >= top and tau > 0.5:
+                self.terrain.reset_reference(top)
+                self._enter(Phase.GROUND_SEARCH if plan.sense_ground else Phase.HOVER, t_s)
+            return self._reference(self._hold_xy, z, vz=vz)
+        if self.phase == Phase.GROUND_SEARCH:
+            # never below the resting height
+            z = self.terrain.descend(dt, plan.terrain.search_descent_m_s, self._z_start)
+            if self.terrain.confirmed:
+                self.terrain.reset_reference(z)
                 self._enter(Phase.HOVER, t_s)
-            return Reference(np.array([*self._hold_xy, z]), np.array([0.0, 0.0, vz]), yaw_rad=yaw)
+            return self._reference(self._hold_xy, z, vz=-plan.terrain.search_descent_m_s)
         if self.phase == Phase.HOVER:
             if tau >= plan.hover_s:
                 self._enter(Phase.ROUTE, t_s)
-            return Reference(np.array([*self._hold_xy, self.cruise_z]), yaw_rad=yaw)
+            return self._reference(self._hold_xy, self._z_reference(dt))
         if self.phase == Phase.ROUTE:
-            total = self._cumulative[-1]
-            distance = plan.cruise_speed_m_s * tau
-            point, direction = self._point(distance)
-            speed = plan.cruise_speed_m_s if distance < total else 0.0
-            goal = self._route[-1]
-            at_goal = distance >= total and np.linalg.norm(position_m[:2] - goal) < (
-                plan.goal_tolerance_m
-            )
-            if at_goal and not self.reached_goal:
-                self.reached_goal = True
-                self._t_goal = t_s
-            if self.reached_goal and t_s - self._t_goal >= plan.final_hover_s:
-                self._hold_xy = goal.copy()
-                self._enter(Phase.LAND if plan.land else Phase.DONE, t_s)
-            return Reference(
-                np.array([*point, self.cruise_z]),
-                np.array([*(speed * direction), 0.0]),
-                yaw_rad=yaw,
-            )
+            return self._route_reference(t_s, dt, position_m)
         if self.phase == Phase.LAND:
-            z = self.cruise_z - plan.climb_speed_m_s * tau
-            touchdown = self._z_start - 0.01
-            if position_m[2] <= self._z_start + TOUCHDOWN_MARGIN_M or z <= touchdown - 0.02:
+            z = self._cruise_z() - plan.climb_speed_m_s * tau
+            rest_z = self.ground_z() + plan.rest_stroke_plane_m - plan.stroke_plane_offset_m
+            touchdown = rest_z - 0.01
+            if position_m[2] <= rest_z + TOUCHDOWN_MARGIN_M or z <= touchdown - 0.02:
                 self._enter(Phase.DONE, t_s)  # on the gear again (or pressing down): motors off
-            return Reference(
-                np.array([*self._hold_xy, max(z, touchdown)]),
-                np.array([0.0, 0.0, -plan.climb_speed_m_s]),
-                yaw_rad=yaw,
+            return self._reference(
+                self._hold_xy, max(z, touchdown), vz=-plan.climb_speed_m_s
             )
-        return Reference(np.array([*self._hold_xy, self._z_start - 0.01]), yaw_rad=yaw)
+        return self._reference(self._hold_xy, float(position_m[2]) - 0.01)
 
-    def _yaw(self) -> float:
-        """The robot keeps the heading it started with (wall sensing is body-relative)."""
-        return 0.0
+    def _z_reference(self, dt: float) -> float:
+        if self.plan.sense_ground:
+            return self.terrain.reference_z(dt, self._cruise_z())
+        return self._cruise_z()
+
+    def _route_reference(self, t_s: float, dt: float, position_m: np.ndarray) -> Reference:
+        plan = self.plan
+        avoider = self.avoider
+        z = self._z_reference(dt)
+        if avoider.retreating(t_s) and avoider.retreat_target() is not None:
+            return self._reference(avoider.retreat_target(), z)
+        total = self._cumulative[-1]
+        self.progress_m = min(total, self.progress_m + plan.cruise_speed_m_s * dt)
+        avoider.update_offset(dt, self.progress_m)
+        point, direction = self._point(self.progress_m)
+        left = np.array([-direction[1], direction[0]])
+        point = point + avoider.offset_m * left
+        speed = plan.cruise_speed_m_s if self.progress_m < total else 0.0
+        goal = self._route[-1]
+        at_goal = self.progress_m >= total and avoider.offset_m == 0.0
+        at_goal = at_goal and np.linalg.norm(position_m[:2] - goal) < plan.goal_tolerance_m
+        if at_goal and not self.reached_goal:
+            self.reached_goal = True
+            self._t_goal = t_s
+        if self.reached_goal and t_s - self._t_goal >= plan.final_hover_s:
+            self._hold_xy = goal.copy()
+            self._enter(Phase.LAND if plan.land else Phase.DONE, t_s)
+        return self._reference(point, z, velocity_xy=speed * direction)
+
+    @staticmethod
+    def _reference(xy, z: float, vz: float = 0.0, velocity_xy=(0.0, 0.0)) -> Reference:
+        return Reference(
+            np.array([xy[0], xy[1], z]),
+            np.array([velocity_xy[0], velocity_xy[1], vz]),
+            yaw_rad=0.0,  # the robot keeps its heading: wall sensing is body-relative
+        )
 
     @property
     def motors_off(self) -> bool:

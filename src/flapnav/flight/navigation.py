@@ -1,0 +1,233 @@
+"""Navigation behaviours from wing loading alone: terrain following and wall avoidance.
+
+Each behaviour is a small object fed what perception reports once per wingbeat (a clearance
+estimate, collision events) and asked by the mission for its share of the reference:
+
+- `TerrainFollower` keeps a belief of the ground height below the robot. Where the clearance
+  estimate of the current-vs-clearance curve is unambiguous and precise enough, the ground is
+  the believed stroke-plane height minus the estimated clearance (going beyond the paper's
+  threshold feed-forward); where the current only says "no ground effect" (too high) or
+  "closer than the drag minimum" (too low), the belief is pushed just far enough to agree. The
+  altitude reference is that ground plus the mission clearance, slew-limited. This is the
+  only source of altitude over unknown terrain: the flight software never knows the terrain.
+- `WallAvoider`: on a confirmed strike, retreat opposite to the sensed direction, shift the
+  route sideways (away from the obstacle; head-on strikes shift to one side and switch side
+  if struck there too), and rejoin the route once past the strike point.
+
+The robot keeps its heading (yaw 0: body axes = world axes), so a sensed direction is also a
+world direction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flapnav.flight.events import ClearanceEstimate, ClearanceState, CollisionEvent, Direction
+
+# Where a strike most likely was, from the body origin (body frame, m): the struck wing's
+# reach in the sensed sweep (a wing of 70 mm from a 14 mm shoulder stopped near 60° of its
+# stroke), and the midpoint of both tips for strikes of both wings.
+STRIKE_REACH_M: dict[Direction, tuple[float, float]] = {
+    Direction.FRONT: (0.065, 0.0),
+    Direction.BACK: (-0.065, 0.0),
+    Direction.FRONT_LEFT: (0.060, 0.050),
+    Direction.BACK_LEFT: (-0.060, 0.050),
+    Direction.FRONT_RIGHT: (0.060, -0.050),
+    Direction.BACK_RIGHT: (-0.060, -0.050),
+}
+
+
+def direction_vector(direction: Direction) -> np.ndarray:
+    """Unit vector (body x-y) toward the sensed obstacle."""
+    reach = np.array(STRIKE_REACH_M[direction])
+    return reach / np.linalg.norm(reach)
+
+
+@dataclass(frozen=True)
+class TerrainParams:
+    """Terrain following (per wingbeat unless said otherwise)."""
+
+    filter_gain: float = 0.2  # weight of a new unambiguous reading in the ground belief
+    max_uncertainty_chords: float = 0.5  # readings less certain than this are not used
+    confirm_readings: int = 6  # consecutive good readings that confirm the ground
+    search_clearance_chords: float = 5.5  # ground search starts out of ground effect
+    search_descent_m_s: float = 0.012
+    slew_m_s: float = 0.04  # the altitude reference moves no faster than this
+    push_fraction: float = 0.5  # how far a too-high / too-low reading moves the belief
+
+
+@dataclass(frozen=True)
+class TerrainSample:
+    """One reading of the ground below the robot (world frame, m)."""
+
+    t_s: float
+    x_m: float
+    y_m: float
+    z_m: float
+    uncertainty_m: float
+
+
+class TerrainFollower:
+    """The ground-height belief and the altitude reference it gives (see module docstring)."""
+
+    def __init__(self, params: TerrainParams, chord_m: float) -> None:
+        self.params = params
+        self.chord_m = chord_m
+        self.ground_z: float | None = None
+        self.good_readings = 0
+        self.confirmed = False
+        self.samples: list[TerrainSample] = []
+        self._z_ref: float | None = None
+
+    def on_wingbeat(
+        self, estimate: ClearanceEstimate | None, stroke_plane_z_m: float, xy_m: np.ndarray
+    ) -> None:
+        if estimate is None:
+            return
+        p, c = self.params, self.chord_m
+        usable = (
+            estimate.clearance_m is not None
+            and not estimate.ambiguous
+            and estimate.uncertainty_chords <= p.max_uncertainty_chords
+        )
+        if usable:
+            ground = stroke_plane_z_m - estimate.clearance_m
+            if self.ground_z is None:
+                self.ground_z = ground
+            else:
+                self.ground_z += p.filter_gain * (ground - self.ground_z)
+            self.good_readings += 1
+            if self.good_readings >= p.confirm_readings:
+                self.confirmed = True
+            self.samples.append(
+                TerrainSample(
+                    estimate.t_s, float(xy_m[0]), float(xy_m[1]), ground,
+                    estimate.uncertainty_chords * c,
+                )
+            )
+            return
+        self.good_readings = 0
+        if self.ground_z is None:
+            return
+        believed = stroke_plane_z_m - self.ground_z
+        if estimate.state == ClearanceState.TOO_HIGH and estimate.clearance_m is None:
+            # no ground effect: the ground is at least the ceiling below
+            ceiling = estimate.ceiling_chords * c
+            if believed < ceiling:
+                self.ground_z -= p.push_fraction * (ceiling - believed)
+        elif estimate.state == ClearanceState.TOO_LOW or estimate.ambiguous:
+            # closer than the drag minimum: the ground is higher than believed
+            minimum = estimate.minimum_chords * c
+            if believed > minimum:
+                self.ground_z += p.push_fraction * (believed - minimum)
+
+    def reference_z(self, dt_s: float, target_z: float) -> float:
+        """Slew-limited step of the altitude reference toward ``target_z``."""
+        if self._z_ref is None:
+            self._z_ref = target_z
+        step = self.params.slew_m_s * dt_s
+        self._z_ref += min(step, max(-step, target_z - self._z_ref))
+        return self._z_ref
+
+    def descend(self, dt_s: float, rate_m_s: float, lowest_z: float) -> float:
+        """Lower the altitude reference at ``rate_m_s`` (the ground search), not below."""
+        assert self._z_ref is not None, "reset_reference first"
+        self._z_ref = max(lowest_z, self._z_ref - rate_m_s * dt_s)
+        return self._z_ref
+
+    def reset_reference(self, z_m: float) -> None:
+        self._z_ref = z_m
+
+
+@dataclass(frozen=True)
+class AvoidParams:
+    """Wall avoidance after a confirmed strike."""
+
+    retreat_m: float = 0.04
+    retreat_s: float = 1.0  # time to back off and steady before moving on
+    shift_m: float = 0.08  # sideways shift of the route per strike
+    max_offset_m: float = 0.40
+    pass_margin_m: float = 0.12  # past the strike point by this much: rejoin the route
+    rejoin_speed_m_s: float = 0.03
+    min_interval_s: float = 0.8  # strikes closer in time than this are one episode
+
+
+@dataclass
+class Obstacle:
+    """One strike: when, where the robot believes it was, and the sensed direction."""
+
+    t_s: float
+    x_m: float
+    y_m: float
+    z_m: float
+    direction: Direction
+
+
+@dataclass
+class WallAvoider:
+    params: AvoidParams = field(default_factory=AvoidParams)
+    offset_m: float = 0.0  # sideways from the route, + to the left of travel
+    obstacles: list[Obstacle] = field(default_factory=list)
+    _retreat_until_s: float = -math.inf
+    _retreat_target: np.ndarray | None = None
+    _pass_progress_m: float = -math.inf
+    _last_strike_s: float = -math.inf
+    _preferred_side: float = 1.0
+
+    def on_collision(
+        self,
+        event: CollisionEvent,
+        position_m: np.ndarray,
+        travel: np.ndarray,
+        progress_m: float,
+    ) -> Obstacle:
+        """Record the strike and start the avoidance manoeuvre."""
+        reach = STRIKE_REACH_M[event.direction]
+        obstacle = Obstacle(
+            event.t_s,
+            float(position_m[0] + reach[0]),
+            float(position_m[1] + reach[1]),
+            float(position_m[2]),
+            event.direction,
+        )
+        self.obstacles.append(obstacle)
+        if event.t_s - self._last_strike_s < self.params.min_interval_s:
+            return obstacle
+        self._last_strike_s = event.t_s
+        toward = direction_vector(event.direction)
+        self._retreat_target = position_m[:2] - self.params.retreat_m * toward
+        self._retreat_until_s = event.t_s + self.params.retreat_s
+        left = np.array([-travel[1], travel[0]])
+        lateral = float(toward @ left)  # > 0: the obstacle is to the left of travel
+        if abs(lateral) > 0.3:
+            side = -math.copysign(1.0, lateral)
+            self._preferred_side = side
+        else:
+            side = self._preferred_side
+            if self.offset_m * side < 0:  # struck head-on again after shifting: other side
+                side = -side
+        self.offset_m = float(
+            np.clip(
+                self.offset_m + side * self.params.shift_m,
+                -self.params.max_offset_m,
+                self.params.max_offset_m,
+            )
+        )
+        self._pass_progress_m = progress_m + float(toward @ travel) * 0.065
+        self._pass_progress_m += self.params.pass_margin_m
+        return obstacle
+
+    def retreating(self, t_s: float) -> bool:
+        return t_s < self._retreat_until_s
+
+    def retreat_target(self) -> np.ndarray | None:
+        return self._retreat_target
+
+    def update_offset(self, dt_s: float, progress_m: float) -> None:
+        """Past the strike point: ease back onto the route."""
+        if progress_m > self._pass_progress_m and self.offset_m != 0.0:
+            step = self.params.rejoin_speed_m_s * dt_s
+            self.offset_m -= math.copysign(min(step, abs(self.offset_m)), self.offset_m)
