@@ -122,24 +122,33 @@ class GroundEffectParams:
 
     With h̃ = clearance / c̄ (clearance from the wing's hinge line down to the surface below
     it, by ray cast): lift (the force component along the body's thrust axis) is scaled by
-    1 + lift_gain·b((h̃ − lift_peak)/lift_width) and the in-stroke-plane component (drag,
+    1 + lift_gain·b((h̃ − lift_peak)/lift_width) − lift_reduction·b((h̃ −
+    lift_reduction_center)/lift_reduction_width) and the in-stroke-plane component (drag,
     hence stroke load, hence motor current) by 1 − drag_reduction·b((h̃ − drag_trough) /
     drag_width), b(x) = exp(−x²/2), both tapered smoothly to nothing between
     ``fade_start_chords`` and ``fade_end_chords``. The paper's flights need the cycle-averaged
     current at 2-2.3 c̄ to sit well below its 3.3 c̄ value; through this motor at resonance a
     drag dip lowers the current only by raising the stroke amplitude (and so the lift): a 25 %
-    current drop would take a 35 % larger stroke. ``drag_reduction`` and ``lift_gain`` are
-    the largest pair for which the stand still shows the paper's lift peak at 3.3 c̄ and drag
-    trough at 2.3 c̄ (README, "Ground effect"), giving a current signature of a few per cent.
+    current drop would take a 35 % larger stroke. The drag dip is made as deep as the stroke
+    allows, and the lift of the larger stroke below 3.3 c̄ is taken back by the reduction
+    regime that flapping-wing ground effect shows there (lit §2: enhancement, reduction,
+    recovery), so the stand keeps the paper's lift peak at 3.3 c̄ and drag trough at 2.3 c̄
+    (README, "Ground effect"); the current falls ~3 % from far field to 3.3 c̄ and ~5 % more
+    to 2.3 c̄.
     """
 
     enabled: bool = True
-    lift_gain: float = 0.20  # calibrated: lift peak at 3.3 c̄ despite the drag dip at 2.3 c̄
+    lift_gain: float = 0.15  # calibrated: lift peak at 3.3 c̄ despite the drag dip at 2.3 c̄
     lift_peak_chords: float = 3.3  # paper
-    lift_width_chords: float = 0.40
-    drag_reduction: float = 0.20  # calibrated: see below
+    lift_width_chords: float = 0.45
+    drag_reduction: float = 0.35  # calibrated: see below
     drag_trough_chords: float = 2.3  # paper
     drag_width_chords: float = 0.75
+    # the "reduction" regime of flapping-wing ground effect (Lu et al. 2016: enhancement,
+    # reduction, recovery as the wing nears the ground): less lift below the 3.3 c̄ peak
+    lift_reduction: float = 0.30  # calibrated with the two above
+    lift_reduction_center_chords: float = 2.2
+    lift_reduction_width_chords: float = 0.5
     fade_start_chords: float = 4.5
     fade_end_chords: float = 5.5  # lit: no effect beyond ~5 c̄ (1.5 R)
     max_ray_m: float = 1.0  # rays longer than this see no ground
@@ -212,8 +221,8 @@ class CurrentSenseParams:
     """
 
     bus_voltage_v: float = 18.0
-    quiescent_left_a: float = 0.054  # calibrated
-    quiescent_right_a: float = 0.017  # calibrated
+    quiescent_left_a: float = 0.057  # calibrated
+    quiescent_right_a: float = 0.020  # calibrated
     shunt_ohm: float = 0.4  # paper
     amplifier_gain: float = 4.0  # ±1.03 A full scale, 0.5 mA per LSB
     adc_bits: int = 12

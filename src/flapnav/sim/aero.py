@@ -51,6 +51,7 @@ F_DRAG_RED, F_DRAG_TROUGH, F_DRAG_WIDTH = 28, 29, 30
 F_FADE_START, F_FADE_END = 31, 32
 F_AERO_ON, F_RD_ON = 33, 34
 F_FRICTION, F_FRICTION_RATE = 35, 36  # motor Coulomb friction at the hinge, N·m; smoothing rad/s
+F_LIFT_RED, F_LIFT_RED_CENTER, F_LIFT_RED_WIDTH = 37, 38, 39
 F_OUT = 40  # per wing block of F_OUT_STRIDE: force(3) point(3) lift drag k_lift k_drag
 F_OUT_STRIDE = 10
 F_ACC = 60  # accumulators: lift_sum, drag_sum(2 wings), steps
@@ -119,6 +120,7 @@ def ground_effect_factors(clearance_m: float, f: np.ndarray) -> tuple[float, flo
         s = (h - start) / (end - start)
         taper = 1.0 - s * s * (3.0 - 2.0 * s)
     k_lift = 1.0 + taper * f[F_LIFT_GAIN] * _bump((h - f[F_LIFT_PEAK]) / f[F_LIFT_WIDTH])
+    k_lift -= taper * f[F_LIFT_RED] * _bump((h - f[F_LIFT_RED_CENTER]) / f[F_LIFT_RED_WIDTH])
     k_drag = 1.0 - taper * f[F_DRAG_RED] * _bump((h - f[F_DRAG_TROUGH]) / f[F_DRAG_WIDTH])
     return k_lift, k_drag
 
@@ -341,6 +343,11 @@ def pack_params(params: RobotParams) -> np.ndarray:
         ge.drag_width_chords,
     )
     f[F_FADE_START], f[F_FADE_END] = ge.fade_start_chords, ge.fade_end_chords
+    f[F_LIFT_RED], f[F_LIFT_RED_CENTER], f[F_LIFT_RED_WIDTH] = (
+        ge.lift_reduction,
+        ge.lift_reduction_center_chords,
+        ge.lift_reduction_width_chords,
+    )
     f[F_AERO_ON] = 1.0 if terms.aerodynamics else 0.0
     f[F_RD_ON] = 1.0 if terms.rotational_damping and terms.aerodynamics else 0.0
     motor = params.motor
