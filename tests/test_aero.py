@@ -193,13 +193,16 @@ def test_lift_factor_peaks_at_3_3_chords_drag_factor_bottoms_at_2_3() -> None:
     clearances = np.arange(0.5, 7.0, 0.01)
     factors = factors_over(clearances)
     lift, drag = factors[:, 0], factors[:, 1]
-    assert clearances[np.argmax(lift)] == pytest.approx(3.3, abs=0.011)
+    # the factor's peak sits a little above 3.3 c̄: the reduction regime below it pulls it up,
+    # and the larger stroke there (less drag) brings the measured lift peak back to 3.3 c̄
+    assert 3.3 <= clearances[np.argmax(lift)] <= 3.5
     assert clearances[np.argmin(drag)] == pytest.approx(2.3, abs=0.011)
-    assert lift.max() == pytest.approx(1.0 + GE.lift_gain, rel=1e-3)
+    assert 1.0 + 0.5 * GE.lift_gain < lift.max() <= 1.0 + GE.lift_gain
     assert drag.min() == pytest.approx(1.0 - GE.drag_reduction, rel=1e-3)
-    # ground effect helps: lift only ever rises, drag only ever falls
-    assert (lift >= 1.0).all() and (drag <= 1.0).all()
-    assert (drag > 0.0).all()
+    # reduction regime: below the peak, the lift factor falls under 1 near 2.2 c̄
+    assert lift[np.argmin(np.abs(clearances - GE.lift_reduction_center_chords))] < 1.0
+    # drag only ever falls near the ground
+    assert (drag <= 1.0).all() and (drag > 0.0).all()
 
 
 def test_factors_are_neutral_far_from_ground() -> None:
@@ -224,7 +227,9 @@ def test_disabled_ground_effect_is_neutral_everywhere() -> None:
 
 
 def test_factors_follow_their_parameters() -> None:
-    moved = GroundEffectParams(lift_peak_chords=2.8, drag_trough_chords=1.9, lift_gain=0.1)
+    moved = GroundEffectParams(
+        lift_peak_chords=2.8, drag_trough_chords=1.9, lift_gain=0.1, lift_reduction=0.0
+    )
     context = pack_params(RobotParams(ground_effect=moved))
     clearances = np.arange(0.5, 7.0, 0.01)
     factors = factors_over(clearances, context)

@@ -95,7 +95,16 @@ def _cmd_fly(args: argparse.Namespace) -> int:
         world = load_world(args.world)
         hover = None
     out = args.out or Path("runs") / f"{world.name}-seed{args.seed}"
-    options = FlightOptions(seed=args.seed, hover_s=hover, randomize=args.randomize)
+    options = FlightOptions(
+        seed=args.seed, hover_s=hover, randomize=args.randomize, sense=not args.no_sensing
+    )
+    if args.flights > 1:
+        from flapnav.experiments.flight import fly_many
+
+        results = fly_many(world, out, args.flights, options, params)
+        statuses = ", ".join(r.status.value for r in results)
+        print(f"{world.name}: {args.flights} flights ({statuses}); merged map in {out}")
+        return 0
     result = fly(world, out, options, params)
     m = result.metrics
     print(
@@ -143,6 +152,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("world", help="built-in scenario (hover, terrain, ...) or a world TOML path")
     p.add_argument("--duration", type=_positive(float), default=None, help="hover for S seconds")
     p.add_argument("--randomize", action="store_true", help="randomise the robot (masses, ...)")
+    p.add_argument("--flights", type=_positive(int), default=1, help="flights merged in one map")
+    p.add_argument(
+        "--no-sensing",
+        action="store_true",
+        help="route following only: altitude from the start height, no wall avoidance",
+    )
     p.add_argument("--out", type=Path, default=None, help="run folder (default runs/NAME-seedN)")
     _add_params(p)
     p.set_defaults(run=_cmd_fly)
@@ -153,6 +168,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=_positive(int), default=3)
     _add_params(p)
     p.set_defaults(run=_cmd_bench)
+
+    from flapnav.experiments.calibration import add_calibrate_parser
+    from flapnav.experiments.sense import add_sense_parser
+
+    add_calibrate_parser(sub)
+    add_sense_parser(sub)
+
+    from flapnav.experiments.report import add_report_parser
+    from flapnav.experiments.sweep import add_sweep_parser
+    from flapnav.experiments.video import add_video_parser
+
+    add_sweep_parser(sub)
+    add_video_parser(sub)
+    add_report_parser(sub)
     return parser
 
 

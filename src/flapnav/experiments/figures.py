@@ -18,9 +18,7 @@ from flapnav.world import Box, World
 def _box_outline(box: Box, view: str) -> np.ndarray:
     """The box's 8 corners projected on a view ("top": x-y, "side": x-z), as a hull path."""
     half = 0.5 * np.array(box.size_m)
-    corners = np.array(
-        [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
-    ) * half
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
     points = corners @ box.rotation_matrix().T + np.array(box.center_m)
     axes = (0, 1) if view == "top" else (0, 2)
     projected = points[:, axes]
@@ -38,8 +36,54 @@ def draw_world(ax, world: World, view: str) -> None:
         ax.axhline(0.0, color="0.4", lw=1.0)
 
 
-def flight_figures(log: dict[str, np.ndarray], world: World, plan: MissionPlan, out: Path):
-    """Write trajectory.png, attitude.png, currents.png, voltages.png; return their paths."""
+def draw_map(top, side, flight_map: dict | None, label: bool = True) -> None:
+    """The robot's beliefs: sensed terrain samples and strike points (top and side views)."""
+    if not flight_map:
+        return
+    terrain = np.array(flight_map.get("terrain") or np.zeros((0, 3)))
+    if len(terrain):
+        top.scatter(
+            terrain[:, 0],
+            terrain[:, 1],
+            s=3,
+            c="tab:green",
+            alpha=0.5,
+            label="sensed terrain" if label else None,
+        )
+        if side is not None:
+            side.scatter(
+                terrain[:, 0],
+                terrain[:, 2],
+                s=3,
+                c="tab:green",
+                alpha=0.6,
+                label="sensed ground" if label else None,
+            )
+    obstacles = flight_map.get("obstacles") or []
+    if obstacles:
+        xy = np.array([[o["x"], o["y"], o["z"]] for o in obstacles])
+        top.scatter(
+            xy[:, 0],
+            xy[:, 1],
+            s=28,
+            marker="x",
+            c="tab:red",
+            zorder=5,
+            label="strike points" if label else None,
+        )
+        if side is not None:
+            side.scatter(xy[:, 0], xy[:, 2], s=28, marker="x", c="tab:red", zorder=5)
+
+
+def flight_figures(
+    log: dict[str, np.ndarray],
+    world: World,
+    plan: MissionPlan,
+    out: Path,
+    flight_map: dict | None = None,
+):
+    """Write trajectory.png (with the map), attitude.png, currents.png, voltages.png and
+    altitude.png; return their paths."""
     t = log["t_s"]
     paths = []
     fig, (top, side) = plt.subplots(2, 1, figsize=(8, 8))
@@ -57,13 +101,16 @@ def flight_figures(log: dict[str, np.ndarray], world: World, plan: MissionPlan, 
     side.plot(log["x_m"], log["z_m"], "tab:blue", lw=1.2, label="true")
     side.plot(log["est_x_m"], log["est_z_m"], "tab:orange", lw=0.8, label="estimate")
     side.plot(log["ref_x_m"], log["ref_z_m"], "k--", lw=0.8, label="reference")
+    draw_map(top, side, flight_map)
     side.set_xlabel("x (m)")
     side.set_ylabel("z (m)")
     side.set_title("side view")
     side.legend(fontsize=8)
+    top.legend(fontsize=8)
     for ax in (top, side):
         ax.grid(alpha=0.3)
     paths.append(_save(fig, out / "trajectory.png"))
+    paths.append(altitude_figure(log, world, out / "altitude.png"))
 
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for name, colour in (("roll", "tab:blue"), ("pitch", "tab:red"), ("yaw", "tab:green")):
@@ -82,8 +129,22 @@ def flight_figures(log: dict[str, np.ndarray], world: World, plan: MissionPlan, 
     fig, ax = plt.subplots(figsize=(9, 4))
     for side_name, colour in (("left", "tab:blue"), ("right", "tab:red")):
         ax.plot(t, log[f"current_{side_name}_a"], colour, lw=0.3, alpha=0.5)
-        ax.plot(t, _wingbeat_mean(t, log[f"current_{side_name}_a"]), colour, lw=1.2,
-                label=f"{side_name} (wingbeat mean)")
+        ax.plot(
+            t,
+            _wingbeat_mean(t, log[f"current_{side_name}_a"]),
+            colour,
+            lw=1.2,
+            label=f"{side_name} (wingbeat mean)",
+        )
+    for column, colour, name in (
+        ("event_collision", "tab:red", "collision"),
+        ("event_ground", "tab:green", "ground"),
+        ("event_gust", "tab:purple", "gust"),
+    ):
+        if column in log:
+            times = t[log[column] > 0]
+            for k, when in enumerate(times):
+                ax.axvline(when, color=colour, lw=0.8, alpha=0.7, label=name if k == 0 else None)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("sensed bus current (A)")
     ax.legend(fontsize=8)
@@ -105,6 +166,63 @@ def flight_figures(log: dict[str, np.ndarray], world: World, plan: MissionPlan, 
         ax.grid(alpha=0.3)
     paths.append(_save(fig, out / "voltages.png"))
     return paths
+
+
+def altitude_figure(log: dict[str, np.ndarray], world: World, path: Path) -> Path:
+    """Stroke-plane altitude, believed ground and true ground below the robot over time."""
+    from flapnav.world import surface_height_below
+
+    t = log["t_s"]
+    step = max(1, len(t) // 2000)
+    true_ground = np.array(
+        [
+            surface_height_below(world, x, y)
+            for x, y in zip(log["x_m"][::step], log["y_m"][::step], strict=True)
+        ]
+    )
+    fig, ax = plt.subplots(figsize=(9, 4))
+    ax.plot(t, log["z_m"], "tab:blue", lw=1.0, label="body height (truth)")
+    ax.plot(t, log["est_z_m"], "tab:orange", lw=0.8, label="body height (estimate)")
+    ax.plot(
+        t[::step],
+        np.where(np.isfinite(true_ground), true_ground, np.nan),
+        "k",
+        lw=1.2,
+        label="true ground below",
+    )
+    if "believed_ground_z_m" in log:
+        ax.plot(t, log["believed_ground_z_m"], "tab:green", lw=1.0, label="believed ground")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("z (m)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def merged_map_figure(world: World, maps: list[dict], path: Path) -> Path:
+    """Several flights' maps over the true geometry, and the contour they outline."""
+    from flapnav.experiments.mapping import obstacle_contours
+
+    fig, ax = plt.subplots(figsize=(8, 7))
+    draw_world(ax, world, "top")
+    for k, flight_map in enumerate(maps):
+        draw_map(ax, None, flight_map, label=k == 0)
+    points = [o for m in maps for o in m.get("obstacles", [])]
+    for k, contour in enumerate(obstacle_contours(points)):
+        ax.plot(
+            contour[:, 0],
+            contour[:, 1],
+            "tab:red",
+            lw=2.0,
+            label="mapped contour" if k == 0 else None,
+        )
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{world.name}: {len(maps)} flights merged")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
 
 
 def _wingbeat_mean(t: np.ndarray, values: np.ndarray, period_s: float = 1 / 34.0) -> np.ndarray:

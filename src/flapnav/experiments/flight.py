@@ -10,6 +10,7 @@ folder is completed: metrics.json (with the status), log.parquet, map.json, worl
 from __future__ import annotations
 
 import enum
+import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -18,8 +19,10 @@ from pathlib import Path
 import numpy as np
 
 import flapnav
+from flapnav.flight.calibration import GroundCalibration
 from flapnav.flight.config import FlightParams
 from flapnav.flight.mission import Mission, MissionPlan, Phase
+from flapnav.flight.perception import Perception
 from flapnav.flight.software import FLIGHT_COLUMNS, FlightSoftware
 from flapnav.frames import MotorCommand
 from flapnav.logs import LogWriter, write_json_atomic
@@ -106,7 +109,9 @@ def fly(
     world.write_copy(out_dir / "world.toml")
     plan = mission_plan(world, options)
     mission = Mission(plan)
-    software = FlightSoftware(flight_params, mission)
+    calibration = GroundCalibration.default() if options.sense else None
+    perception = Perception(calibration) if options.sense else None
+    software = FlightSoftware(flight_params, mission, perception, calibration)
     time_limit = options.time_limit_s or (
         (options.hover_s + 10.0) if options.hover_s is not None else world.mission.time_limit_s
     )
@@ -157,20 +162,80 @@ def fly(
             "world": world.name,
             "version": flapnav.__version__,
             "collisions_true": plant.contacts.wing_episodes,
-            "collisions_detected": 0,
-            "terrain_rmse_m": None,
+            "collisions_detected": len(software.obstacles),
             "randomized": options.randomize,
+            "sense": options.sense,
         }
     )
+    flight_map = build_map(mission, software)
+    metrics.update(map_metrics(flight_map, world))
     write_json_atomic(out_dir / "metrics.json", metrics)
-    write_json_atomic(
-        out_dir / "map.json", {"frame": "world", "units": "m", "terrain": [], "obstacles": []}
-    )
+    write_json_atomic(out_dir / "map.json", flight_map)
     if options.figures:
         from flapnav.experiments.figures import flight_figures
 
-        flight_figures(columns, world, plan, out_dir)
+        flight_figures(columns, world, plan, out_dir, flight_map)
     return FlightResult(status, metrics, out_dir, columns)
+
+
+def fly_many(
+    world: World,
+    out_dir: Path,
+    flights: int,
+    options: FlightOptions | None = None,
+    params: RobotParams | None = None,
+) -> list[FlightResult]:
+    """Several flights in one world (seeds seed, seed+1, ...), each in out_dir/flight-K/, and
+    their merged map (map.json) and its figure (merged_map.png) in out_dir."""
+    from dataclasses import replace as _replace
+
+    from flapnav.experiments.figures import merged_map_figure
+    from flapnav.experiments.mapping import merge_maps
+
+    options = options or FlightOptions()
+    results = []
+    for k in range(flights):
+        flight_options = _replace(options, seed=options.seed + k)
+        results.append(fly(world, out_dir / f"flight-{k}", flight_options, params))
+    maps = [json.loads((r.out_dir / "map.json").read_text()) for r in results]
+    write_json_atomic(out_dir / "map.json", merge_maps(maps))
+    world.write_copy(out_dir / "world.toml")
+    write_json_atomic(
+        out_dir / "metrics.json",
+        {
+            "flights": flights,
+            "statuses": [r.status.value for r in results],
+            "reached_goal": sum(r.status == Status.REACHED_GOAL for r in results),
+            "world": world.name,
+            "version": flapnav.__version__,
+        },
+    )
+    merged_map_figure(world, maps, out_dir / "merged_map.png")
+    return results
+
+
+def build_map(mission: Mission, software: FlightSoftware) -> dict:
+    """What the robot believes about its surroundings (spec/run-output.md ``map.json``)."""
+    terrain = [[s.x_m, s.y_m, s.z_m] for s in mission.terrain.samples]
+    obstacles = [
+        {"t": o.t_s, "x": o.x_m, "y": o.y_m, "z": o.z_m, "direction": o.direction.value}
+        for o in software.obstacles
+    ]
+    return {"frame": "world", "units": "m", "terrain": terrain, "obstacles": obstacles}
+
+
+def map_metrics(flight_map: dict, world: World) -> dict:
+    """Scoring of the map against the true geometry (truth is used here only)."""
+    from flapnav.experiments.scoring import obstacle_errors_m, terrain_errors_m
+
+    terrain = terrain_errors_m(flight_map["terrain"], world)
+    obstacles = obstacle_errors_m(flight_map["obstacles"], world)
+    return {
+        "terrain_rmse_m": float(np.sqrt(np.mean(terrain**2))) if terrain.size else None,
+        "terrain_samples": int(terrain.size),
+        "obstacle_error_median_m": float(np.median(obstacles)) if obstacles.size else None,
+        "obstacle_error_p90_m": float(np.percentile(obstacles, 90)) if obstacles.size else None,
+    }
 
 
 def flight_metrics(log: dict[str, np.ndarray], world: World, plan: MissionPlan) -> dict:

@@ -1,14 +1,22 @@
 """The calibrations the perception detectors use, with their JSON files.
 
 :class:`GroundCalibration`: the paper's linear fits of each wing's cycle-averaged current at
-3.3 c̄ against drive amplitude (i = slope·V + intercept: the "at 3.3 c̄" thresholds), plus the
-measured current-vs-clearance table per voltage that the continuous clearance estimate
-inverts, and the clearance band the state refers to.
+3.3 c̄ against drive amplitude (i = slope·V + intercept), plus the measured
+current-vs-clearance table per voltage (1 V steps) that the thresholds and the continuous
+clearance estimate use, the clearance band the state refers to, and the response of the
+half-stroke currents to a drive bias (:class:`BiasResponse`, the free-current model every
+detector relies on through :class:`~flapnav.flight.perception.Perception`). In this simulator the
+current grows about as V² (electrical power), so the global straight line misses the
+measured 3.3 c̄ currents by up to ±4 % at the ends of 10-15 V — as much as the whole ground
+signature. The detectors therefore take every function of V from the table, interpolated by
+the quadratic through the three nearest voltages (exact at the measured voltages, within
+0.05 % between them); the linear fit stays the paper's summary, and the extrapolation's
+guide.
 
-:class:`WallBounds`: per wing and half-stroke, linear fits against drive amplitude of the
-half-stroke mean current free and under the strike that loads that half-stroke most (which
-strike that is — a wall met in the forward or in the backward sweep — is measured, stored in
-``loaded_by``); the detection bound lies ``bound_fraction`` of the way from free to strike.
+:class:`WallBounds`: per wing and half-stroke, the half-stroke mean current per voltage free
+and under the strike that loads that half-stroke most (which strike that is — a wall met in
+the forward or in the backward sweep — is measured and stored as ``loaded_by``); the
+detection bound lies ``bound_fraction`` of the way from free to strike.
 
 Both are produced by ``flapnav calibrate ground|wall`` (``src/flapnav/data/*.json`` are the
 package defaults, made by those commands; their ``source`` says how). Loading validates
@@ -19,16 +27,18 @@ from __future__ import annotations
 
 import json
 import math
+from bisect import bisect_left
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from flapnav.config import WHOLE_FILE, ConfigError
-from flapnav.flight.wingbeat import HalfStroke, Wing
+from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 from flapnav.logs import write_json_atomic
 
 GROUND_FORMAT = "flapnav.ground_calibration/1"
@@ -54,6 +64,34 @@ class LinearFit:
 
     def as_json(self) -> dict[str, float]:
         return {"slope_a_per_v": self.slope_a_per_v, "intercept_a": self.intercept_a}
+
+
+def interpolate_voltage(voltages_v: Sequence[float], values, voltage_v: float):
+    """Values measured at ``voltages_v`` (a sequence of numbers, or of rows), at
+    ``voltage_v``: the quadratic through the nearest voltage and its neighbours (the line
+    when only two), extrapolated beyond the ends with the end quadratic. A sequence of
+    numbers gives a float (pure Python, for the per-wingbeat path), of rows an array."""
+    n = len(voltages_v)
+    v = float(voltage_v)
+    if n < 3:
+        x0, x1 = voltages_v[0], voltages_v[1]
+        w = (v - x0) / (x1 - x0)
+        pairs = ((0, 1.0 - w), (1, w))
+    else:
+        j = bisect_left(voltages_v, v)
+        if j > 0 and (j == n or v - voltages_v[j - 1] <= voltages_v[j] - v):
+            j -= 1  # the nearest voltage
+        k = min(max(j - 1, 0), n - 3)
+        x0, x1, x2 = voltages_v[k], voltages_v[k + 1], voltages_v[k + 2]
+        pairs = (
+            (k, (v - x1) * (v - x2) / ((x0 - x1) * (x0 - x2))),
+            (k + 1, (v - x0) * (v - x2) / ((x1 - x0) * (x1 - x2))),
+            (k + 2, (v - x0) * (v - x1) / ((x2 - x0) * (x2 - x1))),
+        )
+    first = values[0]
+    if isinstance(first, (int, float)):
+        return sum(w * float(values[i]) for i, w in pairs)
+    return sum(w * np.asarray(values[i], dtype=float) for i, w in pairs)
 
 
 # --- validation helpers ----------------------------------------------------------------------
@@ -98,7 +136,7 @@ def _numbers(value: Any, file: str, key: str, increasing: bool = False) -> tuple
     if not isinstance(value, list) or len(value) < 2:
         raise ConfigError(file, key, "must be a list of at least two numbers")
     out = tuple(_number(v, file, f"{key}[{i}]") for i, v in enumerate(value))
-    if increasing and any(b <= a for a, b in zip(out, out[1:], strict=False)):
+    if increasing and any(b <= a for a, b in pairwise(out)):
         raise ConfigError(file, key, "must be strictly increasing")
     return out
 
@@ -122,6 +160,80 @@ def _source(data: Mapping[str, Any], file: str) -> str:
     return source
 
 
+# --- drive bias --------------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class BiasResponse:
+    """How a drive bias V_b (the pitch input) shifts each half-stroke's mean current.
+
+    With a bias the armature carries a steady V_b/R on top of its oscillation, and the bus
+    current (duty × armature current) gains ±(V_b × the other's oscillating part) in the two
+    half-strokes and V_b²/(R·V_bus) in both: measured on the stand, 1 V of bias at 10 V moves
+    a half-stroke mean by about ±45 mA (25 %) and the cycle mean by +4.5 mA (2.5 %) — more
+    than a wall strike or the whole ground effect. ``shift_a[(wing, half)][j][k]`` is the
+    measured shift at ``voltages_v[j]`` and ``biases_v[k]`` (0 V included, shift 0),
+    interpolated by quadratics in both (:func:`interpolate_voltage`). :meth:`correct`
+    removes the shift from a wingbeat's means (peaks are left as measured).
+    """
+
+    voltages_v: tuple[float, ...]
+    biases_v: tuple[float, ...]
+    shift_table_a: dict[tuple[Wing, HalfStroke], tuple[tuple[float, ...], ...]]
+
+    def shift_a(self, wing: Wing, half: HalfStroke, amplitude_v: float, bias_v: float) -> float:
+        """The half-stroke mean current's shift for a bias at an amplitude, A."""
+        row = interpolate_voltage(self.voltages_v, self.shift_table_a[wing, half], amplitude_v)
+        return float(interpolate_voltage(self.biases_v, row, bias_v))
+
+    def correct(self, stats: WingbeatStats) -> WingbeatStats:
+        """The wingbeat as if driven without bias (means corrected)."""
+        wings = []
+        for wing in Wing:
+            w = stats.wing(wing)
+            fwd = self.shift_a(wing, HalfStroke.FORWARD, w.amplitude_v, w.bias_v)
+            bwd = self.shift_a(wing, HalfStroke.BACKWARD, w.amplitude_v, w.bias_v)
+            t_f, t_b = w.forward.duration_s, w.backward.duration_s
+            wings.append(
+                replace(
+                    w,
+                    forward=replace(w.forward, mean_current_a=w.forward.mean_current_a - fwd),
+                    backward=replace(w.backward, mean_current_a=w.backward.mean_current_a - bwd),
+                    mean_current_a=w.mean_current_a - (fwd * t_f + bwd * t_b) / (t_f + t_b),
+                )
+            )
+        return replace(stats, left=wings[0], right=wings[1])
+
+    def as_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"voltages_v": list(self.voltages_v), "biases_v": list(self.biases_v)}
+        for wing in Wing:
+            out[wing.value] = {
+                half.value: [list(row) for row in self.shift_table_a[wing, half]]
+                for half in HalfStroke
+            }
+        return out
+
+    @classmethod
+    def from_json(cls, table: Any, file: str, key: str) -> BiasResponse:
+        volts = _numbers(_get(table, "voltages_v", file, key), file, f"{key}.voltages_v", True)
+        biases = _numbers(_get(table, "biases_v", file, key), file, f"{key}.biases_v", True)
+        shifts = {}
+        for wing in Wing:
+            for half in HalfStroke:
+                sub = f"{key}.{wing.value}.{half.value}"
+                rows = _get(_get(table, wing.value, file, key), half.value, file, sub)
+                if not isinstance(rows, list) or len(rows) != len(volts):
+                    raise ConfigError(file, sub, f"must hold {len(volts)} rows, one per voltage")
+                grid = []
+                for j, row in enumerate(rows):
+                    values = _numbers(row, file, f"{sub}[{j}]")
+                    if len(values) != len(biases):
+                        raise ConfigError(
+                            file, f"{sub}[{j}]", f"must hold {len(biases)} values, one per bias"
+                        )
+                    grid.append(values)
+                shifts[wing, half] = tuple(grid)
+        return cls(volts, biases, shifts)
+
+
 # --- ground ----------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class GroundCalibration:
@@ -140,23 +252,27 @@ class GroundCalibration:
     current_left_a: tuple[tuple[float, ...], ...]
     current_right_a: tuple[tuple[float, ...], ...]
     band_chords: tuple[float, float] = DEFAULT_BAND_CHORDS
+    bias_response: BiasResponse | None = None
     source: str = ""
 
     def fit(self, wing: Wing) -> LinearFit:
         return self.left if wing is Wing.LEFT else self.right
 
-    def threshold_a(self, wing: Wing, voltage_v: float) -> float:
-        """The fitted "at 3.3 c̄" cycle-mean current of ``wing`` at ``voltage_v``."""
-        return self.fit(wing)(voltage_v)
-
     def curve_a(self, wing: Wing, voltage_v: float) -> np.ndarray:
-        """Cycle-mean current at each table clearance for ``voltage_v``: linear in voltage
-        between the table's voltages, extrapolated linearly beyond them."""
-        table = np.asarray(self.current_left_a if wing is Wing.LEFT else self.current_right_a)
-        volts = self.voltages_v
-        j = int(np.clip(np.searchsorted(volts, voltage_v) - 1, 0, len(volts) - 2))
-        w = (voltage_v - volts[j]) / (volts[j + 1] - volts[j])
-        return (1.0 - w) * table[j] + w * table[j + 1]
+        """Cycle-mean current at each table clearance for ``voltage_v``
+        (:func:`interpolate_voltage`)."""
+        table = self.current_left_a if wing is Wing.LEFT else self.current_right_a
+        return interpolate_voltage(self.voltages_v, table, voltage_v)
+
+    def current_at_a(self, wing: Wing, voltage_v: float, clearance_chords: float) -> float:
+        """The calibrated cycle-mean current at a clearance (linear between table clearances)."""
+        curve = self.curve_a(wing, voltage_v)
+        return float(np.interp(clearance_chords, self.clearances_chords, curve))
+
+    def threshold_a(self, wing: Wing, voltage_v: float) -> float:
+        """The "at 3.3 c̄" cycle-mean current of ``wing`` at ``voltage_v``: the measured 3.3 c̄
+        currents interpolated in voltage (see the module docstring for why not the line)."""
+        return self.current_at_a(wing, voltage_v, self.fit_clearance_chords)
 
     def as_json(self) -> dict[str, Any]:
         return {
@@ -173,6 +289,7 @@ class GroundCalibration:
                 "current_left_a": [list(row) for row in self.current_left_a],
                 "current_right_a": [list(row) for row in self.current_right_a],
             },
+            "bias_response": None if self.bias_response is None else self.bias_response.as_json(),
         }
 
     def save(self, path: str | Path) -> None:
@@ -216,6 +333,8 @@ class GroundCalibration:
                     )
                 grid.append(values)
             grids.append(tuple(grid))
+        bias = data.get("bias_response")
+        response = None if bias is None else BiasResponse.from_json(bias, file, "bias_response")
         return cls(
             chord,
             at,
@@ -226,31 +345,39 @@ class GroundCalibration:
             grids[0],
             grids[1],
             (band[0], band[1]),
+            response,
             _source(data, file),
         )
 
     @classmethod
     def default(cls) -> GroundCalibration:
         """The package's calibration (``flapnav/data/ground_calibration.json``)."""
-        with resources.as_file(resources.files("flapnav") / "data" / "ground_calibration.json") as p:
+        with resources.as_file(
+            resources.files("flapnav") / "data" / "ground_calibration.json"
+        ) as p:
             return cls.load(p)
 
 
 # --- wall ------------------------------------------------------------------------------------
 @dataclass(frozen=True, slots=True)
 class HalfStrokeBound:
-    """One wing's half-stroke: its mean current free and under the strike that loads it."""
+    """One wing's half-stroke: its mean current per calibration voltage, free and under the
+    strike that loads it most."""
 
-    free: LinearFit
-    strike: LinearFit
+    voltages_v: tuple[float, ...]
+    free_a: tuple[float, ...]
+    strike_a: tuple[float, ...]
     loaded_by: HalfStroke  # the sweep in which the wing meets the wall for that strike
 
-    def free_a(self, voltage_v: float) -> float:
-        return self.free(voltage_v)
+    def free_at_a(self, voltage_v: float) -> float:
+        return float(interpolate_voltage(self.voltages_v, self.free_a, voltage_v))
+
+    def strike_at_a(self, voltage_v: float) -> float:
+        return float(interpolate_voltage(self.voltages_v, self.strike_a, voltage_v))
 
     def margin_a(self, voltage_v: float, fraction: float) -> float:
-        """Bound minus free current at ``voltage_v``, A (positive)."""
-        return fraction * (self.strike(voltage_v) - self.free(voltage_v))
+        """Bound minus free current at ``voltage_v``, A."""
+        return fraction * (self.strike_at_a(voltage_v) - self.free_at_a(voltage_v))
 
 
 @dataclass(frozen=True)
@@ -263,9 +390,12 @@ class WallBounds:
     right_backward: HalfStrokeBound
     bound_fraction: float = 0.5
     clearance_chords: float = 3.3
-    wall_distance_m: float = 0.062
-    voltages_v: tuple[float, ...] = ()
+    wall_distances_m: tuple[float, ...] = ()  # per calibration voltage
     source: str = ""
+
+    @property
+    def voltages_v(self) -> tuple[float, ...]:
+        return self.left_forward.voltages_v
 
     def half(self, wing: Wing, half: HalfStroke) -> HalfStrokeBound:
         if wing is Wing.LEFT:
@@ -275,33 +405,31 @@ class WallBounds:
     def bound_a(self, wing: Wing, half: HalfStroke, voltage_v: float) -> float:
         """The half-stroke mean current above which ``half`` of ``wing`` counts as struck."""
         entry = self.half(wing, half)
-        return entry.free_a(voltage_v) + entry.margin_a(voltage_v, self.bound_fraction)
+        return entry.free_at_a(voltage_v) + entry.margin_a(voltage_v, self.bound_fraction)
 
     def as_json(self) -> dict[str, Any]:
         wings: dict[str, Any] = {}
+        f = self.bound_fraction
         for wing in Wing:
             wings[wing.value] = {}
             for half in HalfStroke:
                 entry = self.half(wing, half)
-                f = self.bound_fraction
-                bound = LinearFit(
-                    entry.free.slope_a_per_v
-                    + f * (entry.strike.slope_a_per_v - entry.free.slope_a_per_v),
-                    entry.free.intercept_a + f * (entry.strike.intercept_a - entry.free.intercept_a),
-                )
+                bound = [a + f * (b - a) for a, b in zip(entry.free_a, entry.strike_a, strict=True)]
                 wings[wing.value][half.value] = {
-                    "free": entry.free.as_json(),
-                    "strike": entry.strike.as_json(),
-                    "bound": bound.as_json(),
                     "loaded_by": entry.loaded_by.value,
+                    "free_a": list(entry.free_a),
+                    "strike_a": list(entry.strike_a),
+                    "bound_a": bound,
+                    "free_fit": LinearFit.of(entry.voltages_v, entry.free_a).as_json(),
+                    "strike_fit": LinearFit.of(entry.voltages_v, entry.strike_a).as_json(),
                 }
         return {
             "format": WALL_FORMAT,
             "source": self.source,
             "clearance_chords": self.clearance_chords,
-            "wall_distance_m": self.wall_distance_m,
-            "voltages_v": list(self.voltages_v),
+            "wall_distances_m": list(self.wall_distances_m),
             "bound_fraction": self.bound_fraction,
+            "voltages_v": list(self.voltages_v),
             **wings,
         }
 
@@ -316,13 +444,24 @@ class WallBounds:
         fraction = _number(_get(data, "bound_fraction", file, ""), file, "bound_fraction")
         if not 0.0 < fraction < 1.0:
             raise ConfigError(file, "bound_fraction", "must lie strictly between 0 and 1")
+        volts = _numbers(_get(data, "voltages_v", file, ""), file, "voltages_v", True)
         entries = []
         for wing in Wing:
             for half in HalfStroke:
                 key = f"{wing.value}.{half.value}"
                 table = _get(_get(data, wing.value, file, ""), half.value, file, wing.value)
-                free = _fit(_get(table, "free", file, key), file, f"{key}.free")
-                strike = _fit(_get(table, "strike", file, key), file, f"{key}.strike")
+                columns = []
+                for name in ("free_a", "strike_a"):
+                    values = _numbers(_get(table, name, file, key), file, f"{key}.{name}")
+                    if len(values) != len(volts):
+                        raise ConfigError(
+                            file, f"{key}.{name}", f"must hold {len(volts)} values, one per voltage"
+                        )
+                    columns.append(values)
+                if any(s <= f for f, s in zip(*columns, strict=True)):
+                    raise ConfigError(
+                        file, f"{key}.strike_a", "each strike current must exceed the free one"
+                    )
                 loaded = _get(table, "loaded_by", file, key)
                 try:
                     loaded_by = HalfStroke(loaded)
@@ -330,26 +469,18 @@ class WallBounds:
                     raise ConfigError(
                         file, f"{key}.loaded_by", f"must be 'forward' or 'backward', not {loaded!r}"
                     ) from None
-                entries.append(HalfStrokeBound(free, strike, loaded_by))
-        volts = data.get("voltages_v", [])
-        voltages = _numbers(volts, file, "voltages_v", True) if volts else ()
-        out = cls(
+                entries.append(HalfStrokeBound(volts, columns[0], columns[1], loaded_by))
+        distances = tuple(
+            _number(d, file, f"wall_distances_m[{i}]", positive=True)
+            for i, d in enumerate(data.get("wall_distances_m", []))
+        )
+        return cls(
             *entries,
             bound_fraction=fraction,
             clearance_chords=_number(data.get("clearance_chords", 3.3), file, "clearance_chords"),
-            wall_distance_m=_number(data.get("wall_distance_m", 0.062), file, "wall_distance_m"),
-            voltages_v=voltages,
+            wall_distances_m=distances,
             source=_source(data, file),
         )
-        for wing in Wing:
-            for half in HalfStroke:
-                if any(out.half(wing, half).margin_a(v, fraction) <= 0.0 for v in voltages or (12.0,)):
-                    raise ConfigError(
-                        file,
-                        f"{wing.value}.{half.value}.strike",
-                        "the strike current must exceed the free current",
-                    )
-        return out
 
     @classmethod
     def default(cls) -> WallBounds:

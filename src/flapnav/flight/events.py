@@ -183,5 +183,7 @@ def event_json(event: Event) -> dict[str, Any]:
             wingbeat=event.wingbeat,
         )
     else:
-        base.update(side=event.side.value, strength=_round(event.strength, 3), wingbeat=event.wingbeat)
+        base.update(
+            side=event.side.value, strength=_round(event.strength, 3), wingbeat=event.wingbeat
+        )
     return base

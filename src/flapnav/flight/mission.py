@@ -41,6 +41,7 @@ class Phase(enum.IntEnum):
     LAND = 4
     DONE = 5
     GROUND_SEARCH = 6
+    REFERENCE = 7  # out of ground effect: the far-field current is measured in flight
 
 
 @dataclass(frozen=True)
@@ -88,7 +89,8 @@ class Mission:
 
     # --- perception's reports -------------------------------------------------------------
     def on_wingbeat(self, estimate: ClearanceEstimate | None) -> None:
-        if self.plan.sense_ground and self.phase not in (Phase.WAIT, Phase.TAKEOFF, Phase.DONE):
+        skip = (Phase.WAIT, Phase.TAKEOFF, Phase.REFERENCE, Phase.DONE)
+        if self.plan.sense_ground and self.phase not in skip:
             stroke_plane_z = self._position[2] + self.plan.stroke_plane_offset_m
             self.terrain.on_wingbeat(estimate, stroke_plane_z, self._position[:2])
 
@@ -153,8 +155,12 @@ class Mission:
             vz = plan.climb_speed_m_s if z < top else 0.0
             if z >= top and tau > 0.5:
                 self.terrain.reset_reference(top)
-                self._enter(Phase.GROUND_SEARCH if plan.sense_ground else Phase.HOVER, t_s)
+                self._enter(Phase.REFERENCE if plan.sense_ground else Phase.HOVER, t_s)
             return self._reference(self._hold_xy, z, vz=vz)
+        if self.phase == Phase.REFERENCE:
+            if tau >= plan.terrain.reference_s:
+                self._enter(Phase.GROUND_SEARCH, t_s)
+            return self._reference(self._hold_xy, self.terrain.reference_z(dt, -math.inf))
         if self.phase == Phase.GROUND_SEARCH:
             # never below the resting height
             z = self.terrain.descend(dt, plan.terrain.search_descent_m_s, self._z_start)
@@ -174,9 +180,7 @@ class Mission:
             touchdown = rest_z - 0.01
             if position_m[2] <= rest_z + TOUCHDOWN_MARGIN_M or z <= touchdown - 0.02:
                 self._enter(Phase.DONE, t_s)  # on the gear again (or pressing down): motors off
-            return self._reference(
-                self._hold_xy, max(z, touchdown), vz=-plan.climb_speed_m_s
-            )
+            return self._reference(self._hold_xy, max(z, touchdown), vz=-plan.climb_speed_m_s)
         return self._reference(self._hold_xy, float(position_m[2]) - 0.01)
 
     def _z_reference(self, dt: float) -> float:
@@ -215,6 +219,10 @@ class Mission:
             np.array([velocity_xy[0], velocity_xy[1], vz]),
             yaw_rad=0.0,  # the robot keeps its heading: wall sensing is body-relative
         )
+
+    @property
+    def phase_start_s(self) -> float:
+        return self._t_phase
 
     @property
     def motors_off(self) -> bool:

@@ -54,6 +54,8 @@ class TerrainParams:
     max_uncertainty_chords: float = 0.5  # readings less certain than this are not used
     confirm_readings: int = 6  # consecutive good readings that confirm the ground
     search_clearance_chords: float = 5.5  # ground search starts out of ground effect
+    reference_s: float = 1.5  # hold there, measuring the far-field current in flight
+    settle_s: float = 0.5  # of which the first part lets the climb's transient pass
     search_descent_m_s: float = 0.012
     slew_m_s: float = 0.04  # the altitude reference moves no faster than this
     push_fraction: float = 0.5  # how far a too-high / too-low reading moves the belief
@@ -104,7 +106,10 @@ class TerrainFollower:
                 self.confirmed = True
             self.samples.append(
                 TerrainSample(
-                    estimate.t_s, float(xy_m[0]), float(xy_m[1]), ground,
+                    estimate.t_s,
+                    float(xy_m[0]),
+                    float(xy_m[1]),
+                    ground,
                     estimate.uncertainty_chords * c,
                 )
             )
@@ -129,7 +134,8 @@ class TerrainFollower:
         if self._z_ref is None:
             self._z_ref = target_z
         step = self.params.slew_m_s * dt_s
-        self._z_ref += min(step, max(-step, target_z - self._z_ref))
+        if math.isfinite(target_z):
+            self._z_ref += min(step, max(-step, target_z - self._z_ref))
         return self._z_ref
 
     def descend(self, dt_s: float, rate_m_s: float, lowest_z: float) -> float:

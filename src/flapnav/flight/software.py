@@ -1,21 +1,27 @@
 """The flight software's onboard loop: SensorFrame in, MotorCommand out, at 2 kHz.
 
-Per tick: estimator (IMU and delayed motion capture) → at the control rate (500 Hz) mission
-reference and adaptive robust controller → wing kinematics (V_s, δV, V_b, σ) → the drive
-waveform sampled for the next tick. It sees sensor frames only, so it runs unchanged on a
-recorded log or a real robot.
+Per tick: estimator (IMU and delayed motion capture) → perception (wingbeat statistics of
+the two bus currents, ground / strike / gust detectors; with ``perception`` given) → at the
+control rate (500 Hz) mission reference (with its navigation behaviours) and adaptive robust
+controller → wing kinematics (V_s, δV, V_b, σ) → the drive waveform sampled for the next
+tick. It sees sensor frames only, so it runs unchanged on a recorded log or a real robot.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from flapnav.flight.calibration import GroundCalibration
 from flapnav.flight.config import FlightParams
 from flapnav.flight.control import AdaptiveRobustController
 from flapnav.flight.estimator import Estimator
+from flapnav.flight.events import CollisionEvent, Event, GroundEvent, GustEvent
 from flapnav.flight.filters import wingbeat_rejection
 from flapnav.flight.mission import Mission, Phase
+from flapnav.flight.navigation import Obstacle
+from flapnav.flight.perception import Perception
 from flapnav.flight.waveform import WingKinematics, wing_voltages
+from flapnav.flight.wingbeat import Wing
 from flapnav.frames import MotorCommand, SensorFrame
 
 FLIGHT_COLUMNS = (
@@ -40,15 +46,38 @@ FLIGHT_COLUMNS = (
     "arc_trim_x_n_m",
     "arc_trim_y_n_m",
     "arc_trim_z_n_m",
+    "believed_ground_z_m",
+    "clearance_estimate_m",
+    "route_offset_m",
+    "event_collision",
+    "event_ground",
+    "event_gust",
 )
+
+_COL = {name: i for i, name in enumerate(FLIGHT_COLUMNS)}
+_EVENTS = slice(_COL["event_collision"], _COL["event_gust"] + 1)
 
 
 class FlightSoftware:
     """Estimator + mission + controller, stepped once per onboard tick."""
 
-    def __init__(self, params: FlightParams, mission: Mission) -> None:
+    def __init__(
+        self,
+        params: FlightParams,
+        mission: Mission,
+        perception: Perception | None = None,
+        ground_calibration: GroundCalibration | None = None,
+    ) -> None:
         self.params = params
         self.mission = mission
+        self.perception = perception
+        self.ground_calibration = ground_calibration
+        # in-flight reference: measured far-field current over the stand's, per wing
+        self.current_scale = np.ones(2)
+        self._reference_sums = np.zeros(4)
+        self.events: list[Event] = []
+        self.obstacles: list[Obstacle] = []
+        self._last_estimate = None
         rates = params.rates
         self.tick_dt_s = 1.0 / rates.onboard_hz
         self.control_every = max(1, round(rates.onboard_hz / rates.control_hz))
@@ -73,6 +102,9 @@ class FlightSoftware:
             self.omega_body = self._gyro_filter.step(frame.gyro_rad_s - est.x[10:13])
         if frame.mocap_position_m is not None:
             est.on_mocap(frame.t_s, frame.mocap_position_m, frame.mocap_quat_wxyz)
+        self.row[_EVENTS] = 0.0
+        if self.perception is not None and self._calibrated:
+            self._perceive(frame)
         if not self._calibrated:
             self._calibrate(frame)
         elif self._tick % self.control_every == 0 and est.ready:
@@ -97,6 +129,55 @@ class FlightSoftware:
         )
         return MotorCommand(left, right)
 
+    def _reference_far_field(self, frame: SensorFrame) -> None:
+        """Out of ground effect (the mission's REFERENCE hold), compare the currents with the
+        stand's far-field table at the commanded amplitudes: the ratio corrects the table for
+        flight (body motion, controller activity) from then on."""
+        mission, cal = self.mission, self.ground_calibration
+        if mission.phase != Phase.REFERENCE or cal is None:
+            return
+        settle = mission.plan.terrain.settle_s
+        if frame.t_s - mission.phase_start_s < settle:
+            return
+        k = self.kinematics
+        far = max(cal.clearances_chords)
+        sums = self._reference_sums
+        sums[0] += frame.current_left_a
+        sums[1] += frame.current_right_a
+        sums[2] += cal.current_at_a(Wing.LEFT, k.amplitude_v + k.differential_v, far)
+        sums[3] += cal.current_at_a(Wing.RIGHT, k.amplitude_v - k.differential_v, far)
+        self.current_scale = sums[0:2] / sums[2:4]
+
+    def _perceive(self, frame: SensorFrame) -> None:
+        """Feed perception; hand its wingbeat reports and events to the mission."""
+        self._reference_far_field(frame)
+        scale = self.current_scale
+        events = self.perception.update(
+            frame.t_s,
+            frame.voltage_left_v,
+            frame.voltage_right_v,
+            frame.current_left_a / scale[0],
+            frame.current_right_a / scale[1],
+        )
+        estimate = self.perception.ground.estimate
+        if estimate is not self._last_estimate:
+            self._last_estimate = estimate
+            self.mission.on_wingbeat(estimate)
+        for event in events:
+            self.events.append(event)
+            if isinstance(event, CollisionEvent):
+                # logged as 1 + the direction's position in Direction (front = 1, ...)
+                self.row[_COL["event_collision"]] = 1.0 + list(type(event.direction)).index(
+                    event.direction
+                )
+                obstacle = self.mission.on_collision(event)
+                if obstacle is not None:
+                    self.obstacles.append(obstacle)
+            elif isinstance(event, GroundEvent):
+                self.row[_COL["event_ground"]] = 1.0
+            elif isinstance(event, GustEvent):
+                self.row[_COL["event_gust"]] = 1.0
+
     def _calibrate(self, frame: SensorFrame) -> None:
         """Stand still (motors off) and average the IMU to initialise its biases."""
         if frame.gyro_rad_s is not None and self.estimator.ready:
@@ -118,3 +199,10 @@ class FlightSoftware:
         row[10], row[11], row[12], row[13] = k.amplitude_v, k.differential_v, k.bias_v, k.split
         row[14] = float(self.mission.phase)
         row[15:21] = self.controller.memory[0:6]  # adapted (m, V_0, d) and trims
+        mission = self.mission
+        row[_COL["believed_ground_z_m"]] = mission.ground_z()
+        estimate = self._last_estimate
+        row[_COL["clearance_estimate_m"]] = (
+            np.nan if estimate is None or estimate.clearance_m is None else estimate.clearance_m
+        )
+        row[_COL["route_offset_m"]] = mission.avoider.offset_m

@@ -19,11 +19,13 @@ Processing per sample:
    **backward** sweep. Crossings are confirmed with a hysteresis of a fraction of the
    amplitude (noisy recorded voltages) and timed by linear interpolation. So boundaries
    follow the waveform actually driven, not a clock, and work on recordings.
-3. Between two upward crossings a wing accumulates time-weighted sums (each sample weighs
-   the interval that ends at it) of the filtered current per half-stroke, the half-stroke
-   peaks, and the voltage's mean and mean square. A wingbeat is complete when both wings
-   have closed a cycle; :meth:`WingbeatTracker.update` then returns a
-   :class:`WingbeatStats`.
+3. Between two upward crossings a wing accumulates running integrals over time of the
+   filtered current (trapezoid rule) and of the voltage and its square (each voltage sample
+   held over the interval that ends at it, as the driver holds a command), read at the
+   interpolated crossings: so half-stroke and cycle means are exact over crossing-to-crossing
+   intervals, not over whole samples. It keeps the half-strokes' peaks too. A wingbeat is
+   complete when both wings have closed a cycle; :meth:`WingbeatTracker.update` then
+   returns a :class:`WingbeatStats`.
 
 Cycles shorter than ``min_period_s`` or longer than ``max_period_s`` (a stopped motor, a
 glitch) are dropped, as is the partial cycle before the first crossing.
@@ -153,9 +155,10 @@ class LowPass:
 class _WingCycle:
     """Phase detection and accumulation for one wing.
 
-    Running integrals (∫i dt, ∫v dt, ∫v² dt; each sample held over the interval ending at
-    it) are snapshotted at the interpolated zero crossings, so half-stroke and cycle means
-    are exact over the crossing-to-crossing intervals, not over whole samples.
+    Running integrals (∫i dt by the trapezoid rule; ∫v dt, ∫v² dt with each voltage sample
+    held over the interval ending at it, as the driver holds a command) are snapshotted at
+    the interpolated zero crossings, so half-stroke and cycle means are exact over the
+    crossing-to-crossing intervals, not over whole samples.
     """
 
     __slots__ = (
@@ -163,19 +166,20 @@ class _WingCycle:
         "_bias_v",
         "_cum",
         "_d_prev",
+        "_down",
         "_half",
         "_hysteresis",
+        "_i_prev",
         "_max_period_s",
         "_min_amplitude_v",
         "_min_period_s",
         "_peaks",
         "_run_max_v",
         "_run_min_v",
+        "_start",
         "_t_prev",
         "_zero_down",
         "_zero_up",
-        "_start",
-        "_down",
     )
 
     def __init__(
@@ -197,6 +201,7 @@ class _WingCycle:
         self._cum = (0.0, 0.0, 0.0)  # ∫i dt, ∫v dt, ∫v² dt up to the last sample
         self._t_prev = math.nan
         self._d_prev = math.nan
+        self._i_prev = math.nan
         # Snapshots (t, ∫i dt, ∫v dt, ∫v² dt) at zero crossings and half-stroke starts.
         self._zero_up: tuple[float, float, float, float] | None = None
         self._zero_down: tuple[float, float, float, float] | None = None
@@ -219,6 +224,7 @@ class _WingCycle:
         if v < self._run_min_v:
             self._run_min_v = v
         ci, cv, cv2 = self._cum
+        i0 = self._i_prev if self._i_prev == self._i_prev else i_filtered
         bias, hysteresis = self._levels()
         d = v - bias
         d_prev = self._d_prev
@@ -226,13 +232,14 @@ class _WingCycle:
             t0 = self._t_prev
             t_zero = t0 + (t_s - t0) * d_prev / (d_prev - d)
             h = t_zero - t0
-            snap = (t_zero, ci + i_filtered * h, cv + v * h, cv2 + v * v * h)
+            i_part = h * (i0 + 0.5 * (i_filtered - i0) * h / dt_s)
+            snap = (t_zero, ci + i_part, cv + v * h, cv2 + v * v * h)
             if d > 0.0:
                 self._zero_up = snap
             else:
                 self._zero_down = snap
-        self._cum = (ci + i_filtered * dt_s, cv + v * dt_s, cv2 + v * v * dt_s)
-        self._t_prev, self._d_prev = t_s, d
+        self._cum = (ci + 0.5 * (i0 + i_filtered) * dt_s, cv + v * dt_s, cv2 + v * v * dt_s)
+        self._t_prev, self._d_prev, self._i_prev = t_s, d, i_filtered
         done = None
         if self._half <= 0 and d > hysteresis:
             snap = self._zero_up or (t_s, *self._cum)
@@ -314,6 +321,7 @@ class WingbeatTracker:
         current_right_a: float,
     ) -> WingbeatStats | None:
         """Take one sample; the wingbeat it completes, if any."""
+        t_s = float(t_s)
         if self._t_prev_s is None:
             dt = 0.0
         else:
@@ -322,15 +330,12 @@ class WingbeatTracker:
                 raise ValueError(f"sample times must increase: {t_s} after {self._t_prev_s}")
         self._t_prev_s = t_s
         fl, fr = self._filters
-        if dt > 0.0:
-            il = fl.step(current_left_a, dt)
-            ir = fr.step(current_right_a, dt)
-        else:
-            il = fl.step(current_left_a, 1.0)
-            ir = fr.step(current_right_a, 1.0)
+        step = dt if dt > 0.0 else 1.0
+        il = fl.step(float(current_left_a), step)
+        ir = fr.step(float(current_right_a), step)
         self.filtered_current_a = (il, ir)
-        left = self._wings[0].step(t_s, dt, voltage_left_v, il)
-        right = self._wings[1].step(t_s, dt, voltage_right_v, ir)
+        left = self._wings[0].step(t_s, dt, float(voltage_left_v), il)
+        right = self._wings[1].step(t_s, dt, float(voltage_right_v), ir)
         if left is not None:
             self._pending[0].append(left)
         if right is not None:

@@ -1,0 +1,373 @@
+"""Gymnasium environments: the simulated robot flown directly by a learning policy.
+
+Registered on ``import flapnav`` (when Gymnasium is installed) as ``flapnav/Hover-v0``
+(:class:`HoverEnv`: hold a hover point over the take-off spot) and ``flapnav/Corridor-v0``
+(:class:`CorridorEnv`: follow the corridor world's route, a target moving along it at the
+mission's cruise speed). Both are :class:`FlapnavEnv` with a different world and target.
+
+**Observation** (float32, 15 values) — only what the flight software sees, from the robot's
+own sensors through the project's :class:`~flapnav.flight.estimator.Estimator` (fed every
+frame's IMU and delayed motion-capture samples, IMU biases calibrated at rest as the flight
+software does):
+
+====== ====================================================================
+0-2    estimated position minus the target, world frame, m
+3-5    estimated velocity, world frame, m/s
+6-9    estimated attitude quaternion (w, x, y, z), body → world
+10-12  body angular rate, rad/s: gyro minus its estimated bias, through the flight
+       software's wingbeat-rejection filter (notches at 34 and 68 Hz, 25 Hz low-pass)
+13-14  left / right sensed bus current averaged over the last wingbeat, A
+====== ====================================================================
+
+Each value is clipped to generous bounds (``OBSERVATION_BOUND``: 5 m, 50 m/s, 1, 200 rad/s,
+2 A), which are the observation space's.
+
+**Action** (4 values in [−1, 1], clipped) scaled linearly onto the wing-kinematics ranges
+of :mod:`flapnav.flight.waveform`: V_s ∈ ``AMPLITUDE_RANGE_V``, δV ∈
+``DIFFERENTIAL_RANGE_V``, V_b ∈ ``BIAS_RANGE_V``, σ ∈ ``SPLIT_RANGE``. Each action is held
+for one control period of 2 ms: four onboard ticks of the plant (2 kHz, 10 kHz physics),
+the environment sampling the split-cycle drive waveform itself at 34 Hz.
+
+**Reward** (per step, from the simulator's truth — for training only, never observed)::
+
+    r = alive − w_position·|p − p_target| − w_attitude·tilt − w_action_rate·|a − a_prev|²
+
+with ``alive`` = 1, ``w_position`` = 10 /m, ``w_attitude`` = 1 /rad (tilt: the angle
+between the body's thrust axis and the vertical), ``w_action_rate`` = 0.1 (normalised
+action units; :class:`RewardWeights`).
+
+**Termination**: a crash (the torso touches the world), divergence of the simulation, tilt
+over 60°, or the true position leaving the box of half-width 0.5 m around the target on any
+axis. **Truncation**: the episode's time limit (``time_limit_s``, default 5 s for the hover,
+the route's duration plus 3 s for the corridor).
+
+**Episodes** start with the robot on its landing gear at the world's start, after the
+flight software's 0.5 s rest (motors off: the estimator initialises from motion capture and
+averages the IMU for its biases). Every random draw — sensor noise, IMU biases and, with
+``randomize=True``, the robot's masses, springs and motor (:mod:`flapnav.sim.randomize`) —
+comes from the environment's ``np_random``, so ``reset(seed=s)`` replays exactly.
+``close()`` releases the plant (its MuJoCo callback slot) and the renderer.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from flapnav.flight.config import FlightParams
+from flapnav.flight.estimator import Estimator
+from flapnav.flight.filters import wingbeat_rejection
+from flapnav.flight.waveform import (
+    AMPLITUDE_RANGE_V,
+    BIAS_RANGE_V,
+    DIFFERENTIAL_RANGE_V,
+    SPLIT_RANGE,
+    WingKinematics,
+    wing_voltages,
+)
+from flapnav.frames import MotorCommand, SensorFrame
+from flapnav.params import RobotParams
+from flapnav.sim.kernel import COL
+from flapnav.sim.plant import Plant
+from flapnav.sim.randomize import randomize as randomize_params
+from flapnav.world import World, load_world, surface_height_below
+
+ACTION_LOW = np.array(
+    [AMPLITUDE_RANGE_V[0], DIFFERENTIAL_RANGE_V[0], BIAS_RANGE_V[0], SPLIT_RANGE[0]]
+)
+ACTION_HIGH = np.array(
+    [AMPLITUDE_RANGE_V[1], DIFFERENTIAL_RANGE_V[1], BIAS_RANGE_V[1], SPLIT_RANGE[1]]
+)
+# generous bounds of each observation (values beyond are clipped): m, m/s, 1, rad/s, A
+OBSERVATION_BOUND = np.array(
+    [5.0] * 3 + [50.0] * 3 + [1.0] * 4 + [200.0] * 3 + [2.0] * 2, dtype=np.float32
+)
+OBSERVATION_SIZE = len(OBSERVATION_BOUND)
+TICKS_PER_ACTION = 4  # 2 ms control period at the 2 kHz onboard rate
+_TRUTH_POSITION = slice(COL["x_m"], COL["z_m"] + 1)
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the training reward (see the module docstring)."""
+
+    alive: float = 1.0
+    position_per_m: float = 10.0
+    attitude_per_rad: float = 1.0
+    action_rate: float = 0.1
+
+
+def action_to_kinematics(action: np.ndarray) -> WingKinematics:
+    """(V_s, δV, V_b, σ) from a normalised action in [−1, 1]⁴ (clipped)."""
+    a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+    values = ACTION_LOW + 0.5 * (a + 1.0) * (ACTION_HIGH - ACTION_LOW)
+    return WingKinematics(*(float(v) for v in values))
+
+
+def kinematics_to_action(kinematics: WingKinematics) -> np.ndarray:
+    """The normalised action of wing kinematics (the inverse of :func:`action_to_kinematics`)."""
+    values = np.array(
+        [kinematics.amplitude_v, kinematics.differential_v, kinematics.bias_v, kinematics.split]
+    )
+    return (2.0 * (values - ACTION_LOW) / (ACTION_HIGH - ACTION_LOW) - 1.0).astype(np.float32)
+
+
+def _tilt_rad(roll_rad: float, pitch_rad: float) -> float:
+    """Angle between the body z axis and the world vertical, for ZYX Euler angles."""
+    return math.acos(min(1.0, max(-1.0, math.cos(roll_rad) * math.cos(pitch_rad))))
+
+
+class FlapnavEnv(gym.Env[np.ndarray, np.ndarray]):
+    """The robot in ``world``, flown by the agent's wing kinematics (module docstring).
+
+    Args:
+        world: a built-in world name, a world TOML path, or a World.
+        follow_route: the target moves along the world's route after ``hold_s`` (else it
+            stays over the start).
+        time_limit_s: episode length before truncation (default: 5 s, or the route's
+            duration + 3 s when following the route).
+        hold_s: with ``follow_route``, seconds the target holds over the start first.
+        randomize: draw the robot's parameters per episode (:mod:`flapnav.sim.randomize`).
+        params: the simulated robot (nominal unless randomised around).
+        flight_params: the flight software's estimator, rates and nominal model.
+        box_half_width_m: the termination box around the target.
+        max_tilt_deg: the termination tilt.
+        reward_weights: see :class:`RewardWeights`.
+        render_mode: None or ``"rgb_array"`` (offscreen, camera following the robot).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        world: str | Path | World = "hover",
+        *,
+        follow_route: bool = False,
+        time_limit_s: float | None = None,
+        hold_s: float = 1.0,
+        randomize: bool = False,
+        params: RobotParams | None = None,
+        flight_params: FlightParams | None = None,
+        box_half_width_m: float = 0.5,
+        max_tilt_deg: float = 60.0,
+        reward_weights: RewardWeights | None = None,
+        render_mode: str | None = None,
+        render_width: int = 480,
+        render_height: int = 360,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
+        self.world = world if isinstance(world, World) else load_world(world)
+        self.nominal_params = params or RobotParams()
+        self.flight_params = flight_params or FlightParams()
+        self.randomize = randomize
+        self.follow_route = follow_route
+        self.hold_s = hold_s
+        self.box_half_width_m = box_half_width_m
+        self.max_tilt_rad = math.radians(max_tilt_deg)
+        self.weights = reward_weights or RewardWeights()
+        self.render_mode = render_mode
+        self._render_size = (render_width, render_height)
+        mission = self.world.mission
+        self._route = np.array(mission.route_m(), dtype=float)
+        self._legs_m = np.linalg.norm(np.diff(self._route, axis=0), axis=1)
+        self._speed_m_s = mission.cruise_speed_m_s
+        route_s = float(self._legs_m.sum()) / self._speed_m_s
+        if time_limit_s is None:
+            time_limit_s = hold_s + route_s + 3.0 if follow_route else 5.0
+        self.time_limit_s = time_limit_s
+        design = self.nominal_params
+        clearance_m = mission.clearance_chords * design.wing.mean_chord_m
+        ground_m = surface_height_below(self.world, *mission.start_m)
+        ground_m = ground_m if math.isfinite(ground_m) else 0.0
+        self.target_z_m = ground_m + clearance_m - design.joints.stroke_plane_height_m
+        rates = self.flight_params.rates
+        self._tick_dt_s = 1.0 / rates.onboard_hz
+        self._flap_hz = self.flight_params.model.flap_frequency_hz
+        self._wingbeat_ticks = max(1, round(rates.onboard_hz / self._flap_hz))
+        self.observation_space = spaces.Box(-OBSERVATION_BOUND, OBSERVATION_BOUND, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+        self.plant: Plant | None = None
+        self.estimator: Estimator | None = None
+        self._renderer = None
+        self._camera = None
+        self._t0_s = 0.0
+
+    # --- the target ---------------------------------------------------------------------
+    def target_m(self, t_s: float) -> np.ndarray:
+        """The target position (world frame, m) ``t_s`` seconds into the episode."""
+        start = self._route[0]
+        if not self.follow_route or t_s <= self.hold_s or self._legs_m.sum() <= 0.0:
+            return np.array([start[0], start[1], self.target_z_m])
+        distance = (t_s - self.hold_s) * self._speed_m_s
+        for k, leg in enumerate(self._legs_m):
+            if distance <= leg or k == len(self._legs_m) - 1:
+                fraction = min(distance / leg, 1.0) if leg > 0 else 1.0
+                xy = self._route[k] + fraction * (self._route[k + 1] - self._route[k])
+                return np.array([xy[0], xy[1], self.target_z_m])
+            distance -= leg
+        return np.array([*self._route[-1], self.target_z_m])
+
+    # --- gymnasium API --------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        self._close_plant()
+        rng = self.np_random
+        params = (
+            randomize_params(self.nominal_params, rng) if self.randomize else self.nominal_params
+        )
+        self.plant = Plant(self.world, params, rng=rng)
+        fp = self.flight_params
+        self.estimator = Estimator(fp.estimator, gravity=fp.model.gravity_m_s2)
+        self._gyro_filter = wingbeat_rejection(
+            self._flap_hz, fp.rates.onboard_hz / 2, 3, fp.rates.rate_filter_hz
+        )
+        self._omega_body = np.zeros(3)
+        self._currents = np.zeros((self._wingbeat_ticks, 2))
+        self._current_head = 0
+        self._last_t_s = 0.0
+        self._previous_action = kinematics_to_action(WingKinematics(0.0)).astype(float)
+        self._t0_s = 0.0
+        rest: list[tuple[np.ndarray, np.ndarray]] = []
+        off = MotorCommand(0.0, 0.0)
+        while self.plant.t_s < fp.estimator.rest_calibration_s - 1e-9 or not rest:
+            frame = self.plant.step(off)
+            self._sense(frame)
+            if frame.gyro_rad_s is not None and self.estimator.ready:
+                rest.append((frame.gyro_rad_s, frame.accel_m_s2))
+        gyro = np.mean([g for g, _ in rest], axis=0)
+        accel = np.mean([a for _, a in rest], axis=0)
+        self.estimator.calibrate_at_rest(gyro, accel)
+        self._t0_s = self.plant.t_s
+        return self._observation(), self._info(False, False, False, False)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self.plant is None:
+            raise RuntimeError("call reset() before step()")
+        plant = self.plant
+        a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+        kinematics = action_to_kinematics(a)
+        for _ in range(TICKS_PER_ACTION):
+            left, right = wing_voltages(
+                self._last_t_s + self._tick_dt_s, self._flap_hz, kinematics, clip=False
+            )
+            self._sense(plant.step(MotorCommand(left, right)))
+            if plant.diverged or plant.contacts.torso:
+                break
+        t_s = plant.t_s - self._t0_s
+        row = plant.row
+        error_m = row[_TRUTH_POSITION] - self.target_m(t_s)
+        tilt = _tilt_rad(row[COL["roll_rad"]], row[COL["pitch_rad"]])
+        crashed = bool(plant.contacts.torso)
+        diverged = bool(plant.diverged or not np.all(np.isfinite(error_m)))
+        tilted = not diverged and tilt > self.max_tilt_rad
+        out_of_box = not diverged and bool(np.any(np.abs(error_m) > self.box_half_width_m))
+        terminated = crashed or diverged or tilted or out_of_box
+        truncated = not terminated and t_s >= self.time_limit_s - 1e-9
+        w = self.weights
+        distance = float(np.linalg.norm(error_m)) if not diverged else self.box_half_width_m
+        reward = (
+            w.alive
+            - w.position_per_m * distance
+            - w.attitude_per_rad * (tilt if math.isfinite(tilt) else math.pi)
+            - w.action_rate * float(np.sum((a - self._previous_action) ** 2))
+        )
+        self._previous_action = a
+        info = self._info(crashed, diverged, tilted, out_of_box)
+        info["position_error_m"] = distance
+        info["tilt_rad"] = tilt
+        return self._observation(), float(reward), terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array" or self.plant is None:
+            return None
+        from flapnav.experiments.video import (
+            fast_scene,
+            follow_camera,
+            offscreen_renderer,
+        )
+
+        width, height = self._render_size
+        if self._renderer is None:
+            self._renderer = offscreen_renderer(self.plant.model, width, height)
+        self._camera = follow_camera(self.plant.row[_TRUTH_POSITION], self._camera)
+        self._renderer.update_scene(self.plant.data, self._camera)
+        fast_scene(self._renderer.scene)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        self._close_plant()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # --- internals ------------------------------------------------------------------------
+    def _close_plant(self) -> None:
+        if self.plant is not None:
+            self.plant.close()
+            self.plant = None
+            if self._renderer is not None:
+                self._renderer.close()
+                self._renderer = None
+
+    def _sense(self, frame: SensorFrame) -> None:
+        """What the flight software does with a frame: estimator, gyro filter, currents."""
+        est = self.estimator
+        if frame.gyro_rad_s is not None:
+            est.on_imu(frame.t_s, frame.gyro_rad_s, frame.accel_m_s2)
+            self._omega_body = self._gyro_filter.step(frame.gyro_rad_s - est.x[10:13])
+        if frame.mocap_position_m is not None:
+            est.on_mocap(frame.t_s, frame.mocap_position_m, frame.mocap_quat_wxyz)
+        self._currents[self._current_head] = (frame.current_left_a, frame.current_right_a)
+        self._current_head = (self._current_head + 1) % self._wingbeat_ticks
+        self._last_t_s = frame.t_s
+
+    def _observation(self) -> np.ndarray:
+        x = self.estimator.x
+        t_s = self.plant.t_s - self._t0_s
+        obs = np.concatenate(
+            (
+                x[0:3] - self.target_m(t_s),
+                x[3:6],
+                x[6:10],
+                self._omega_body,
+                self._currents.mean(axis=0),
+            )
+        )
+        obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
+        return np.clip(obs, -OBSERVATION_BOUND, OBSERVATION_BOUND)
+
+    def _info(self, crashed: bool, diverged: bool, tilted: bool, out_of_box: bool) -> dict:
+        plant = self.plant
+        return {
+            "t_s": plant.t_s - self._t0_s,
+            "crashed": crashed,
+            "diverged": diverged,
+            "tilted": tilted,
+            "out_of_box": out_of_box,
+        }
+
+
+class HoverEnv(FlapnavEnv):
+    """``flapnav/Hover-v0``: take off and hold the mission clearance over the start."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        kwargs.setdefault("world", "hover")
+        super().__init__(**kwargs)
+
+
+class CorridorEnv(FlapnavEnv):
+    """``flapnav/Corridor-v0``: follow the corridor's route (target moving at cruise speed)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        kwargs.setdefault("world", "corridor")
+        kwargs.setdefault("follow_route", True)
+        super().__init__(**kwargs)

@@ -1,0 +1,128 @@
+"""A generic parallel map over tasks: a process pool, a progress bar, results in task order.
+
+A :class:`Task` is a picklable callable (a module-level function) with its arguments. Each
+task is given its own seed, derived deterministically from a base seed and the task's
+position (:func:`task_seeds`, NumPy ``SeedSequence.spawn``), as the keyword argument named by
+``seed_arg`` (``"seed"``; None passes none): the results do not depend on the number of
+workers or on the order in which tasks finish.
+
+``workers`` defaults to ``os.cpu_count()``; with one worker (or one task) everything runs
+in this process, which is also the way to debug a task. Workers are started with the
+``spawn`` method (no inherited threads, MuJoCo callbacks or open files). The first failing
+task cancels the rest and its exception is raised again here, naming the task.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+
+@dataclass(frozen=True)
+class Task:
+    """One unit of work: ``fn(*args, **kwargs, seed=...)``; ``label`` names it in errors."""
+
+    fn: Callable[..., Any]
+    args: tuple[Any, ...] = ()
+    kwargs: Mapping[str, Any] = field(default_factory=dict)
+    label: str = ""
+
+
+class TaskError(RuntimeError):
+    """A task raised; the original exception is the ``__cause__``."""
+
+
+def task_seeds(base_seed: int, count: int) -> list[int]:
+    """``count`` independent 63-bit seeds derived from ``base_seed`` (stable across runs)."""
+    children = np.random.SeedSequence(base_seed).spawn(count)
+    return [int(c.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1)) for c in children]
+
+
+def _call(fn: Callable[..., Any], args: tuple, kwargs: Mapping[str, Any]) -> Any:
+    return fn(*args, **kwargs)
+
+
+def _kwargs(task: Task, seed: int, seed_arg: str | None) -> dict[str, Any]:
+    kwargs = dict(task.kwargs)
+    if seed_arg is not None:
+        kwargs[seed_arg] = seed
+    return kwargs
+
+
+def run_tasks(
+    tasks: Sequence[Task],
+    *,
+    workers: int | None = None,
+    seed: int = 0,
+    seed_arg: str | None = "seed",
+    description: str = "tasks",
+    progress: bool = True,
+    console: Console | None = None,
+) -> list[Any]:
+    """Run every task; their results, in task order (see the module docstring).
+
+    Args:
+        workers: processes to use (default ``os.cpu_count()``; at most one per task).
+        seed: base seed of the per-task seeds.
+        seed_arg: keyword under which each task receives its seed (None: none passed).
+        description: the progress bar's label.
+        progress: show a progress bar (on stderr).
+    """
+    tasks = list(tasks)
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, not {workers}")
+    seeds = task_seeds(seed, len(tasks))
+    results: list[Any] = [None] * len(tasks)
+    bar = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=console or Console(stderr=True),
+        disable=not progress,
+        transient=False,
+    )
+    with bar:
+        tick = bar.add_task(description, total=len(tasks))
+        if workers == 1 or len(tasks) <= 1:
+            for k, task in enumerate(tasks):
+                try:
+                    results[k] = _call(task.fn, task.args, _kwargs(task, seeds[k], seed_arg))
+                except Exception as err:
+                    raise TaskError(f"task {task.label or k} failed: {err}") from err
+                bar.advance(tick)
+            return results
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=context) as pool:
+            futures: dict[Future, int] = {
+                pool.submit(_call, t.fn, t.args, _kwargs(t, seeds[k], seed_arg)): k
+                for k, t in enumerate(tasks)
+            }
+            pending = set(futures)
+            try:
+                while pending:
+                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        k = futures[future]
+                        err = future.exception()
+                        if err is not None:
+                            label = tasks[k].label or k
+                            raise TaskError(f"task {label} failed: {err}") from err
+                        results[k] = future.result()
+                        bar.advance(tick)
+            except BaseException:
+                for future in pending:
+                    future.cancel()
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
+    return results

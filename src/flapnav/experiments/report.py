@@ -1,0 +1,216 @@
+"""``flapnav report``: one self-contained HTML page of a run folder or a sweep folder.
+
+``RUN_DIR/report.html`` holds, with no external file (figures embedded as base64 PNG, styles
+inline): for a flight's run folder its metrics table, its map's counts and every figure
+(``*.png``); for a sweep folder (``summary.json``, :mod:`flapnav.experiments.sweep`) the
+summary (success rate, counts by status, distributions), the summary figures and the
+per-trial table (status, metrics, failure reasons).
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import html
+import json
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from flapnav.config import WHOLE_FILE, ConfigError
+
+REPORT_FILE = "report.html"
+_STYLE = """
+body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1100px; color: #222; }
+h1 { font-size: 1.5em; } h2 { font-size: 1.2em; margin-top: 1.6em; }
+table { border-collapse: collapse; margin: 0.5em 0; font-size: 0.9em; }
+th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; }
+th { background: #f2f2f2; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
+tr.error td { background: #fdecea; } tr.ok td { background: #edf7ed; }
+figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
+figcaption { font-size: 0.85em; color: #555; }
+"""
+
+
+def _format(value: Any) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return str(value)
+        return f"{value:.4g}"
+    if isinstance(value, (dict, list)):
+        return json.dumps(value)
+    return str(value)
+
+
+def _cell(value: Any) -> str:
+    numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
+    klass = ' class="num"' if numeric else ""
+    return f"<td{klass}>{html.escape(_format(value))}</td>"
+
+
+def _key_value_table(items: Mapping[str, Any]) -> str:
+    rows = "".join(f"<tr><th>{html.escape(str(k))}</th>{_cell(v)}</tr>" for k, v in items.items())
+    return f"<table>{rows}</table>"
+
+
+def _table(
+    header: Sequence[str], rows: Iterable[Sequence[Any]], classes: Iterable[str] = ()
+) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    classes = list(classes)
+    body = []
+    for k, row in enumerate(rows):
+        klass = f' class="{classes[k]}"' if k < len(classes) and classes[k] else ""
+        body.append(f"<tr{klass}>" + "".join(_cell(v) for v in row) + "</tr>")
+    return f"<table><tr>{head}</tr>{''.join(body)}</table>"
+
+
+def _figure(path: Path, caption: str) -> str:
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    return (
+        f'<figure><img src="data:image/png;base64,{data}" alt="{html.escape(caption)}">'
+        f"<figcaption>{html.escape(caption)}</figcaption></figure>"
+    )
+
+
+def _figures(folder: Path) -> str:
+    return "".join(_figure(p, p.name) for p in sorted(folder.glob("*.png")))
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise ConfigError(str(path), WHOLE_FILE, f"cannot be read: {err.strerror}") from None
+    except ValueError as err:
+        raise ConfigError(str(path), WHOLE_FILE, f"not valid JSON: {err}") from None
+
+
+def _page(title: str, body: str) -> str:
+    return (
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head>"
+        f"<body><h1>{html.escape(title)}</h1>{body}</body></html>\n"
+    )
+
+
+def run_report_html(run_dir: Path) -> str:
+    """The report page of a flight's run folder."""
+    metrics = _read_json(run_dir / "metrics.json")
+    parts = ["<h2>Metrics</h2>", _key_value_table(metrics)]
+    map_path = run_dir / "map.json"
+    if map_path.exists():
+        flight_map = _read_json(map_path)
+        obstacles = flight_map.get("obstacles") or []
+        parts += [
+            "<h2>Map</h2>",
+            _key_value_table(
+                {
+                    "terrain samples": len(flight_map.get("terrain") or []),
+                    "obstacle points": len(obstacles),
+                }
+            ),
+        ]
+        if obstacles:
+            parts.append(
+                _table(
+                    ["t (s)", "x (m)", "y (m)", "z (m)", "direction"],
+                    ([o.get(k) for k in ("t", "x", "y", "z", "direction")] for o in obstacles),
+                )
+            )
+    parts += ["<h2>Figures</h2>", _figures(run_dir)]
+    title = f"flapnav run: {metrics.get('world', run_dir.name)} (seed {metrics.get('seed')})"
+    return _page(title, "".join(parts))
+
+
+def sweep_report_html(sweep_dir: Path) -> str:
+    """The report page of a sweep folder."""
+    summary = _read_json(sweep_dir / "summary.json")
+    rate = summary.get("success_rate")
+    overview = {
+        "world": summary.get("world"),
+        "trials": summary.get("trials"),
+        "success rate": f"{100 * rate:.1f} %" if rate is not None else None,
+        "backend": summary.get("backend"),
+        "workers": summary.get("workers"),
+        "base seed": summary.get("base_seed"),
+        "sense": summary.get("sense"),
+        "hover_s": summary.get("hover_s"),
+        "run this time / resumed": f"{summary.get('ran')} / {summary.get('resumed')}",
+        "wall time (s)": summary.get("wall_time_s"),
+        "version": summary.get("version"),
+    }
+    distributions = summary.get("distributions") or {}
+    stats = ("n", "mean", "median", "p90", "min", "max")
+    per_trial = summary.get("per_trial") or []
+    columns = [
+        "trial",
+        "seed",
+        "status",
+        "flight_time_s",
+        "terrain_rmse_m",
+        "obstacle_error_median_m",
+        "collisions_detected",
+        "error",
+    ]
+    classes = [
+        "error" if t.get("status") == "error" else "ok" if t.get("status") == "reached_goal" else ""
+        for t in per_trial
+    ]
+    parts = [
+        "<h2>Summary</h2>",
+        _key_value_table(overview),
+        "<h2>Trials by status</h2>",
+        _key_value_table(summary.get("status_counts") or {}),
+        "<h2>Distributions</h2>",
+        _table(
+            ["metric", *stats],
+            ([name, *(d.get(s) for s in stats)] for name, d in distributions.items()),
+        ),
+        "<h2>Figures</h2>",
+        _figures(sweep_dir),
+        "<h2>Trials</h2>",
+        _table(columns, ([t.get(c) for c in columns] for t in per_trial), classes),
+    ]
+    return _page(f"flapnav sweep: {summary.get('world')}", "".join(parts))
+
+
+def report(run_dir: str | Path) -> Path:
+    """Write ``run_dir/report.html`` for a run folder or a sweep folder; its path.
+
+    Raises ConfigError when the folder is neither (no metrics.json nor summary.json).
+    """
+    folder = Path(run_dir)
+    if (folder / "summary.json").exists():
+        page = sweep_report_html(folder)
+    elif (folder / "metrics.json").exists():
+        page = run_report_html(folder)
+    else:
+        raise ConfigError(
+            str(folder),
+            WHOLE_FILE,
+            "neither a run folder (metrics.json) nor a sweep (summary.json)",
+        )
+    out = folder / REPORT_FILE
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(page, encoding="utf-8")
+    tmp.replace(out)
+    return out
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    path = report(args.run_dir)
+    print(f"wrote {path}")
+    return 0
+
+
+def add_report_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``flapnav report RUN_DIR``."""
+    p = sub.add_parser("report", help="one self-contained HTML page of a run or sweep folder")
+    p.add_argument("run_dir", type=Path, help="run folder (metrics.json) or sweep folder")
+    p.set_defaults(run=_cmd_report)

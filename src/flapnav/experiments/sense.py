@@ -1,0 +1,99 @@
+"""``flapnav sense``: the flight software's perception run on a recording.
+
+The recording (a CSV from a real robot or a flight's ``log.parquet``,
+:mod:`flapnav.recorded`) is fed sample by sample to the same
+:class:`~flapnav.flight.perception.Perception` object that runs online. Writes
+``events.json`` (a list of ``{"t": .., "kind": "collision" | "ground" | "gust", ...}``:
+``direction`` for collisions, the clearance estimate for ground events, the side the wind
+blows from for gusts; :func:`~flapnav.flight.events.event_json`), ``sense_currents.png``
+(currents per wingbeat with the thresholds and bounds, events marked) and
+``sense_clearance.png`` (the continuous clearance estimate). The recording is read and
+checked before anything is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from pathlib import Path
+
+from flapnav.flight.calibration import GroundCalibration, WallBounds
+from flapnav.flight.events import Event, event_json
+from flapnav.flight.perception import Perception, WingbeatRecord
+from flapnav.logs import write_json_atomic
+from flapnav.recorded import read_recording
+
+
+@dataclass(frozen=True)
+class SenseResult:
+    events: list[Event]
+    records: list[WingbeatRecord]
+    samples: int
+    rate_hz: float
+    skipped_wingbeats: int
+    files: list[Path]
+
+
+def sense(
+    path: str | Path,
+    out_dir: str | Path,
+    *,
+    ground: GroundCalibration | None = None,
+    bounds: WallBounds | None = None,
+) -> SenseResult:
+    """Run perception over the recording at ``path``; write ``out_dir`` (see the module)."""
+    from flapnav.experiments import perception_figures as figures
+
+    recording = read_recording(path)
+    ground = ground or GroundCalibration.default()
+    bounds = bounds or WallBounds.default()
+    perception = Perception(ground, bounds, record=True)
+    update = perception.update
+    for t, vl, vr, il, ir in recording.rows():
+        update(t, vl, vr, il, ir)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    events = list(perception.events)
+    write_json_atomic(out / "events.json", [event_json(e) for e in events])
+    records = perception.history or []
+    files = [
+        out / "events.json",
+        figures.sense_currents(records, events, ground, bounds, out / "sense_currents.png"),
+        figures.sense_clearance(records, events, out / "sense_clearance.png"),
+    ]
+    return SenseResult(
+        events,
+        records,
+        recording.samples,
+        recording.rate_hz,
+        perception.skipped_wingbeats,
+        files,
+    )
+
+
+def _cmd_sense(args: argparse.Namespace) -> int:
+    ground = GroundCalibration.load(args.ground_calibration) if args.ground_calibration else None
+    bounds = WallBounds.load(args.wall_bounds) if args.wall_bounds else None
+    result = sense(args.file, args.out, ground=ground, bounds=bounds)
+    kinds: dict[str, int] = {}
+    for event in result.events:
+        kinds[event.kind.value] = kinds.get(event.kind.value, 0) + 1
+    counts = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())) or "no events"
+    print(
+        f"{result.samples} samples at {result.rate_hz:.0f} Hz, {len(result.records)} wingbeats "
+        f"({result.skipped_wingbeats} outside the calibrated range): {counts}"
+    )
+    print(f"wrote {', '.join(str(f) for f in result.files)}")
+    return 0
+
+
+def add_sense_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``flapnav sense FILE --out DIR``."""
+    p = sub.add_parser("sense", help="perception on a recorded CSV or a flight's log.parquet")
+    p.add_argument("file", type=Path, help="recorded CSV (see flapnav.recorded) or log.parquet")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument(
+        "--ground-calibration", type=Path, default=None, help="ground_calibration.json to use"
+    )
+    p.add_argument("--wall-bounds", type=Path, default=None, help="wall_bounds.json to use")
+    p.set_defaults(run=_cmd_sense)

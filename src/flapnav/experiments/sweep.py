@@ -1,0 +1,654 @@
+"""``flapnav sweep``: Monte Carlo flights of one world with domain randomisation.
+
+Each trial is one :func:`~flapnav.experiments.flight.fly` with
+``FlightOptions(randomize=True)``: the robot's masses and inertias, stroke springs, motor
+resistance and stroke mid-point are drawn from the ranges documented in
+:mod:`flapnav.sim.randomize` (the flight software keeps its nominal model), and the sensor
+noise and IMU biases from the same per-trial generator. Trial ``k``'s seed is the ``k``-th
+child of ``SeedSequence(base_seed)`` (:func:`~flapnav.experiments.executor.task_seeds`), so
+it depends on neither the number of trials, nor the workers, nor the backend.
+
+Layout of ``out_dir``::
+
+    sweep.json          the sweep's configuration (checked when a sweep is resumed)
+    summary.json        success rate, counts by status, distributions, per-trial table
+    sweep_status.png    trials per status
+    sweep_metrics.png   histograms of terrain RMSE, obstacle error and flight time
+    trial-0000/ ...     each trial's run folder (shared/spec/run-output.md)
+
+Resume: a trial whose folder already holds a complete ``metrics.json`` (readable, with its
+status, of the expected seed, not ``"interrupted"``) is not run again; a trial that failed
+(``error.json``) or never finished is. Failures: a trial whose flight raises, or whose
+worker process dies, gets ``status: "error"`` with the reason in its ``error.json`` and in
+the summary; the other trials go on.
+
+Backends: ``"local"`` (default) runs the trials on a process pool through
+:func:`~flapnav.experiments.executor.run_tasks`; with ``workers=1`` they run in this process
+(the executor's debugging mode: a trial that kills the process then ends the sweep, and a
+resumed sweep picks up from there). ``"ray"`` submits the same trials as Ray tasks to the
+cluster of the usual Ray settings (``RAY_ADDRESS``, or an already initialised Ray), or to a
+local one that ``ray.init()`` starts; it needs the optional extra ``flapnav[ray]``. On a
+multi-node cluster ``out_dir`` must be a file system that every node shares, since the
+workers write the run folders.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import multiprocessing
+import os
+import signal
+import sys
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+import flapnav
+from flapnav.config import ConfigError
+from flapnav.experiments.executor import Task, TaskError, run_tasks, task_seeds
+from flapnav.experiments.flight import FlightOptions, fly
+from flapnav.logs import write_json_atomic
+from flapnav.params import RobotParams
+from flapnav.world import World, load_world
+
+BACKENDS = ("local", "ray")
+ERROR_STATUS = "error"
+SUCCESS_STATUS = "reached_goal"
+INCOMPLETE_STATUSES = frozenset({"interrupted"})
+SUMMARY_METRICS = ("terrain_rmse_m", "obstacle_error_median_m", "flight_time_s")
+CONFIG_FILE = "sweep.json"
+SUMMARY_FILE = "summary.json"
+ERROR_FILE = "error.json"
+STARTED_FILE = ".started"
+
+
+class RayUnavailableError(RuntimeError):
+    """The ``ray`` backend was asked for but Ray cannot be imported."""
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """Everything one trial needs (picklable: it travels to the worker)."""
+
+    index: int
+    seed: int
+    world: World
+    run_dir: Path
+    options: FlightOptions
+    params: RobotParams | None = None
+
+    @property
+    def name(self) -> str:
+        return trial_dir_name(self.index)
+
+
+@dataclass(frozen=True)
+class TrialOutcome:
+    """How one trial ended: its status (a flight status or ``"error"``), its metrics
+    (None for an error), the failure's reason, and whether it was kept from an earlier run."""
+
+    index: int
+    seed: int
+    status: str
+    run_dir: Path
+    metrics: dict[str, Any] | None = None
+    error: str | None = None
+    resumed: bool = False
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """A finished sweep: every trial's outcome (in trial order) and the summary."""
+
+    out_dir: Path
+    world: str
+    backend: str
+    trials: list[TrialOutcome]
+    summary: dict[str, Any]
+    wall_time_s: float
+    figures: list[Path] = field(default_factory=list)
+
+    @property
+    def success_rate(self) -> float:
+        return self.summary["success_rate"]
+
+    @property
+    def ran(self) -> int:
+        """Trials run by this call (the others were complete already)."""
+        return sum(1 for t in self.trials if not t.resumed)
+
+
+TrialFn = Callable[[TrialSpec], dict[str, Any]]
+
+
+def trial_dir_name(index: int) -> str:
+    return f"trial-{index:04d}"
+
+
+def run_trial(spec: TrialSpec) -> dict[str, Any]:
+    """Fly one trial into its run folder; ``{"status": ..., "metrics": {...}}``."""
+    result = fly(spec.world, spec.run_dir, spec.options, spec.params)
+    return {"status": result.metrics["status"], "metrics": result.metrics}
+
+
+def _error_record(spec: TrialSpec, reason: str, detail: str = "") -> dict[str, Any]:
+    record = {
+        "status": ERROR_STATUS,
+        "error": reason,
+        "trial": spec.index,
+        "seed": spec.seed,
+        "world": spec.world.name,
+        "detail": detail,
+    }
+    spec.run_dir.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(spec.run_dir / ERROR_FILE, record)
+    return record
+
+
+def guarded_trial(trial_fn: TrialFn, spec: TrialSpec) -> dict[str, Any]:
+    """Run ``trial_fn(spec)``; an exception becomes an ``"error"`` record (also written to the
+    trial's ``error.json``) instead of propagating. Runs in the worker."""
+    spec.run_dir.mkdir(parents=True, exist_ok=True)
+    (spec.run_dir / ERROR_FILE).unlink(missing_ok=True)
+    started = spec.run_dir / STARTED_FILE
+    started.write_text(f"{os.getpid()}\n")
+    try:
+        return trial_fn(spec)
+    except Exception as err:
+        return _error_record(spec, f"{type(err).__name__}: {err}", traceback.format_exc())
+    finally:
+        started.unlink(missing_ok=True)
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def complete_metrics(run_dir: Path, seed: int | None = None) -> dict[str, Any] | None:
+    """The trial's metrics if ``run_dir`` holds a complete ``metrics.json`` (a JSON object
+    with a status that is not "interrupted", and of ``seed`` when given), else None."""
+    metrics = _read_json(run_dir / "metrics.json")
+    if not isinstance(metrics, dict) or not isinstance(metrics.get("status"), str):
+        return None
+    if metrics["status"] in INCOMPLETE_STATUSES:
+        return None
+    if seed is not None and metrics.get("seed") != seed:
+        return None
+    return metrics
+
+
+def _outcome_on_disk(spec: TrialSpec) -> dict[str, Any] | None:
+    """What the trial left behind: its metrics, or its error record; None if neither."""
+    metrics = complete_metrics(spec.run_dir, spec.seed)
+    if metrics is not None:
+        return {"status": metrics["status"], "metrics": metrics}
+    record = _read_json(spec.run_dir / ERROR_FILE)
+    if isinstance(record, dict) and record.get("status") == ERROR_STATUS:
+        return record
+    return None
+
+
+def _exit_reason(exitcode: int | None) -> str:
+    if exitcode is None:
+        return "worker process did not exit"
+    if exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = f"signal {-exitcode}"
+        return f"worker process died ({name})"
+    return f"worker process died (exit code {exitcode})"
+
+
+def _isolated(trial_fn: TrialFn, spec: TrialSpec) -> dict[str, Any]:
+    """Run one trial in a fresh process of its own; its death is then its own failure."""
+    process = multiprocessing.get_context("spawn").Process(
+        target=guarded_trial, args=(trial_fn, spec), name=spec.name
+    )
+    process.start()
+    process.join()
+    outcome = _outcome_on_disk(spec)
+    if outcome is not None:
+        return outcome
+    if process.exitcode == 0:
+        return _error_record(spec, "the trial left no metrics.json")
+    return _error_record(spec, _exit_reason(process.exitcode))
+
+
+def _progress_bar(progress: bool) -> Progress:
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+        disable=not progress,
+    )
+
+
+def _run_local(
+    specs: Sequence[TrialSpec], workers: int, trial_fn: TrialFn, label: str, progress: bool
+) -> dict[int, dict[str, Any]]:
+    """Run the trials on the executor's process pool; recover from dead workers.
+
+    A dying worker breaks the whole pool: the trials that finished are read back from their
+    folders, those that were running are re-run one by one in processes of their own (so
+    the one that kills its process is recorded as failed), and the pool takes the rest.
+    """
+    results: dict[int, dict[str, Any]] = {}
+    pending = list(specs)
+    while pending:
+        if workers > 1 and len(pending) == 1:
+            with _progress_bar(progress) as bar:
+                tick = bar.add_task(label, total=1)
+                results[pending[0].index] = _isolated(trial_fn, pending[0])
+                bar.advance(tick)
+            return results
+        tasks = [Task(guarded_trial, (trial_fn, s), label=s.name) for s in pending]
+        try:
+            outputs = run_tasks(
+                tasks, workers=workers, seed_arg=None, description=label, progress=progress
+            )
+        except TaskError as err:
+            if not isinstance(err.__cause__, BrokenProcessPool):
+                raise
+        else:
+            results.update({s.index: out for s, out in zip(pending, outputs, strict=True)})
+            return results
+        for spec in pending:
+            outcome = _outcome_on_disk(spec)
+            if outcome is not None:
+                results[spec.index] = outcome
+        remaining = [s for s in pending if s.index not in results]
+        suspects = [s for s in remaining if (s.run_dir / STARTED_FILE).exists()]
+        for spec in suspects or remaining[:1]:
+            results[spec.index] = _isolated(trial_fn, spec)
+        pending = [s for s in remaining if s.index not in results]
+    return results
+
+
+def _ray_task(trial_fn: TrialFn, spec: TrialSpec) -> dict[str, Any]:
+    return guarded_trial(trial_fn, spec)
+
+
+def _run_ray(
+    specs: Sequence[TrialSpec],
+    trial_fn: TrialFn,
+    label: str,
+    progress: bool,
+    address: str | None,
+) -> dict[int, dict[str, Any]]:
+    """The same trials as Ray tasks (one CPU each, never retried)."""
+    try:
+        import ray
+        import ray.exceptions
+    except ImportError as err:
+        raise RayUnavailableError(
+            "the ray backend needs Ray: install the extra with `pip install 'flapnav[ray]'`"
+        ) from err
+    started_here = not ray.is_initialized()
+    if started_here:
+        ray.init(address=address)
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
+        refs = {remote.remote(trial_fn, spec): spec for spec in specs}
+        results: dict[int, dict[str, Any]] = {}
+        waiting = list(refs)
+        with _progress_bar(progress) as bar:
+            tick = bar.add_task(label, total=len(waiting))
+            while waiting:
+                done, waiting = ray.wait(waiting, num_returns=1)
+                for ref in done:
+                    spec = refs[ref]
+                    try:
+                        results[spec.index] = ray.get(ref)
+                    except ray.exceptions.RayError as err:
+                        reason = f"{type(err).__name__}: {str(err).splitlines()[0]}"
+                        results[spec.index] = _error_record(spec, reason, str(err))
+                    bar.advance(tick)
+        return results
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def _distribution(values: Sequence[float]) -> dict[str, float | int | None]:
+    finite = np.array([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    if finite.size == 0:
+        return {"n": 0, "mean": None, "median": None, "p90": None, "min": None, "max": None}
+    return {
+        "n": int(finite.size),
+        "mean": float(finite.mean()),
+        "median": float(np.median(finite)),
+        "p90": float(np.percentile(finite, 90)),
+        "min": float(finite.min()),
+        "max": float(finite.max()),
+    }
+
+
+def summarize(
+    trials: Sequence[TrialOutcome], config: dict[str, Any], wall_time_s: float
+) -> dict[str, Any]:
+    """The ``summary.json`` object of a set of trial outcomes."""
+    counts: dict[str, int] = {}
+    for trial in trials:
+        counts[trial.status] = counts.get(trial.status, 0) + 1
+    n = len(trials)
+    distributions = {
+        name: _distribution([(t.metrics or {}).get(name) for t in trials])
+        for name in SUMMARY_METRICS
+    }
+    table = [
+        {
+            "trial": t.index,
+            "dir": trial_dir_name(t.index),
+            "seed": t.seed,
+            "status": t.status,
+            **{name: (t.metrics or {}).get(name) for name in SUMMARY_METRICS},
+            "collisions_detected": (t.metrics or {}).get("collisions_detected"),
+            "error": t.error,
+            "resumed": t.resumed,
+        }
+        for t in trials
+    ]
+    return {
+        **config,
+        "version": flapnav.__version__,
+        "trials": n,
+        "success_rate": counts.get(SUCCESS_STATUS, 0) / n if n else None,
+        "status_counts": dict(sorted(counts.items())),
+        "errors": counts.get(ERROR_STATUS, 0),
+        "distributions": distributions,
+        "ran": sum(1 for t in trials if not t.resumed),
+        "resumed": sum(1 for t in trials if t.resumed),
+        "wall_time_s": wall_time_s,
+        "per_trial": table,
+    }
+
+
+def sweep_figures(summary: dict[str, Any], out_dir: Path) -> list[Path]:
+    """``sweep_status.png`` (trials per status) and ``sweep_metrics.png`` (histograms)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from flapnav.plots import DPI
+
+    paths = []
+    counts = summary["status_counts"]
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    names = list(counts)
+    colours = [
+        "tab:green" if s == SUCCESS_STATUS else "tab:red" if s == ERROR_STATUS else "tab:gray"
+        for s in names
+    ]
+    ax.bar(names, [counts[s] for s in names], color=colours)
+    ax.set_ylabel("trials")
+    rate = summary["success_rate"]
+    ax.set_title(
+        f"{summary['world']}: {summary['trials']} trials, success "
+        + (f"{100 * rate:.0f} %" if rate is not None else "n/a")
+    )
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    paths.append(out_dir / "sweep_status.png")
+    fig.savefig(paths[-1], dpi=DPI)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, len(SUMMARY_METRICS), figsize=(4 * len(SUMMARY_METRICS), 3.5))
+    for ax, name in zip(axes, SUMMARY_METRICS, strict=True):
+        values = [row[name] for row in summary["per_trial"] if row[name] is not None]
+        if values:
+            ax.hist(values, bins=min(20, max(3, len(values))), color="tab:blue", alpha=0.8)
+            dist = summary["distributions"][name]
+            ax.axvline(dist["median"], color="k", lw=1, label="median")
+            ax.axvline(dist["p90"], color="tab:red", lw=1, ls="--", label="p90")
+            ax.legend(fontsize=8)
+        else:
+            ax.text(0.5, 0.5, "no values", ha="center", va="center", transform=ax.transAxes)
+        ax.set_xlabel(name)
+        ax.set_ylabel("trials")
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths.append(out_dir / "sweep_metrics.png")
+    fig.savefig(paths[-1], dpi=DPI)
+    plt.close(fig)
+    return paths
+
+
+def _config(
+    world: World, base_seed: int, options: FlightOptions, params: RobotParams | None
+) -> dict[str, Any]:
+    """What a resumed sweep must share with the one that wrote ``out_dir``."""
+    return {
+        "world": world.name,
+        "world_sha256": hashlib.sha256(world.source_text.encode("utf-8")).hexdigest(),
+        "base_seed": base_seed,
+        "sense": options.sense,
+        "hover_s": options.hover_s,
+        "time_limit_s": options.time_limit_s,
+        "randomize": options.randomize,
+        "params_sha256": hashlib.sha256(repr(params or RobotParams()).encode()).hexdigest(),
+    }
+
+
+def _check_config(out_dir: Path, config: dict[str, Any]) -> None:
+    path = out_dir / CONFIG_FILE
+    previous = _read_json(path)
+    if previous is None:
+        return
+    for key, value in config.items():
+        if previous.get(key) != value:
+            raise ConfigError(
+                str(path),
+                key,
+                f"this folder holds a sweep with {key} = {previous.get(key)!r}, not {value!r};"
+                " choose another --out to start a new sweep",
+            )
+
+
+def sweep(
+    world_name_or_path: str | Path | World,
+    trials: int,
+    workers: int | None = None,
+    backend: str = "local",
+    out_dir: str | Path = Path("runs/sweep"),
+    base_seed: int = 0,
+    sense: bool = True,
+    *,
+    hover_s: float | None = None,
+    time_limit_s: float | None = None,
+    figures: bool = True,
+    params: RobotParams | None = None,
+    progress: bool = True,
+    ray_address: str | None = None,
+    trial_fn: TrialFn = run_trial,
+) -> SweepResult:
+    """Fly ``trials`` randomised flights of a world and summarise them (module docstring).
+
+    Args:
+        world_name_or_path: a built-in world name, a world TOML path, or a loaded World.
+        trials: number of trials (trial folders ``trial-0000`` ...).
+        workers: local processes (default ``os.cpu_count()``); unused by the ray backend.
+        backend: ``"local"`` (process pool) or ``"ray"``.
+        out_dir: the sweep folder.
+        base_seed: the seed the per-trial seeds derive from.
+        sense: fly with the wing-loading perception (ground and wall sensing).
+        hover_s: fly a hover mission of that length instead of the world's route.
+        time_limit_s: each flight's limit (default: the world's / the hover mission's).
+        figures: write each trial's figures (the summary figures are always written).
+        params: nominal robot parameters (each trial randomises around them).
+        progress: show a progress bar on stderr.
+        ray_address: the Ray cluster (default: Ray's own settings, e.g. ``RAY_ADDRESS``).
+        trial_fn: the function run per trial (a module-level function, for tests and
+            extensions); it must leave ``metrics.json`` in ``spec.run_dir`` or raise.
+    """
+    if trials < 1:
+        raise ValueError(f"trials must be at least 1, not {trials}")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, not {backend!r}")
+    workers = workers or os.cpu_count() or 1
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, not {workers}")
+    world = (
+        world_name_or_path
+        if isinstance(world_name_or_path, World)
+        else load_world(world_name_or_path)
+    )
+    out = Path(out_dir)
+    options = FlightOptions(
+        seed=0,
+        hover_s=hover_s,
+        randomize=True,
+        sense=sense,
+        time_limit_s=time_limit_s,
+        figures=figures,
+    )
+    config = _config(world, base_seed, options, params)
+    _check_config(out, config)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(out / CONFIG_FILE, config)
+    start = time.perf_counter()
+    seeds = task_seeds(base_seed, trials)
+    specs = [
+        TrialSpec(
+            k,
+            seeds[k],
+            world,
+            out / trial_dir_name(k),
+            FlightOptions(
+                seed=seeds[k],
+                hover_s=hover_s,
+                randomize=True,
+                sense=sense,
+                time_limit_s=time_limit_s,
+                figures=figures,
+            ),
+            params,
+        )
+        for k in range(trials)
+    ]
+    kept = {s.index: m for s in specs if (m := complete_metrics(s.run_dir, s.seed)) is not None}
+    todo = [s for s in specs if s.index not in kept]
+    for spec in todo:
+        (spec.run_dir / STARTED_FILE).unlink(missing_ok=True)
+    label = f"sweep {world.name}"
+    results: dict[int, dict[str, Any]] = {}
+    if todo and backend == "local":
+        results = _run_local(todo, workers, trial_fn, label, progress)
+    elif todo:
+        results = _run_ray(todo, trial_fn, label, progress, ray_address)
+    outcomes = []
+    for spec in specs:
+        if spec.index in kept:
+            metrics = kept[spec.index]
+            outcome = TrialOutcome(
+                spec.index, spec.seed, metrics["status"], spec.run_dir, metrics, resumed=True
+            )
+            outcomes.append(outcome)
+            continue
+        record = results.get(spec.index) or _outcome_on_disk(spec) or {}
+        status = record.get("status", ERROR_STATUS)
+        outcomes.append(
+            TrialOutcome(
+                spec.index,
+                spec.seed,
+                status,
+                spec.run_dir,
+                record.get("metrics") if status != ERROR_STATUS else None,
+                record.get("error", "no result") if status == ERROR_STATUS else None,
+            )
+        )
+    wall = time.perf_counter() - start
+    run_config = {**config, "backend": backend, "workers": workers if backend == "local" else None}
+    summary = summarize(outcomes, run_config, wall)
+    write_json_atomic(out / SUMMARY_FILE, summary)
+    paths = sweep_figures(summary, out)
+    return SweepResult(out, world.name, backend, outcomes, summary, wall, paths)
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from flapnav.params import load_params
+
+    params = load_params(args.params) if args.params else None
+    hover = args.duration
+    if args.world == "hover" and hover is None:
+        hover = 20.0  # as `flapnav fly hover`
+    try:
+        result = sweep(
+            args.world,
+            args.trials,
+            args.workers,
+            args.backend,
+            args.out,
+            args.seed,
+            not args.no_sensing,
+            hover_s=hover,
+            time_limit_s=args.time_limit_s,
+            figures=not args.no_figures,
+            params=params,
+        )
+    except RayUnavailableError as err:
+        print(f"flapnav: error: {err}", file=sys.stderr)
+        return 2
+    s = result.summary
+    counts = ", ".join(f"{n} {status}" for status, n in s["status_counts"].items())
+    print(
+        f"{result.world}: {s['trials']} trials ({s['ran']} run, {s['resumed']} resumed) in "
+        f"{result.wall_time_s:.1f} s: success {100 * s['success_rate']:.0f} % ({counts}); "
+        f"summary {result.out_dir / SUMMARY_FILE}"
+    )
+    return 0
+
+
+def add_sweep_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``flapnav sweep WORLD --trials N --workers K [--backend local|ray] --out DIR``."""
+
+    def positive_int(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"{text!r} must be at least 1")
+        return value
+
+    def positive_float(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"{text!r} must be a positive finite number")
+        return value
+
+    p = sub.add_parser("sweep", help="Monte Carlo flights of a world (domain randomisation)")
+    p.add_argument("world", help="built-in scenario (hover, corridor, ...) or a world TOML path")
+    p.add_argument("--trials", type=positive_int, required=True)
+    p.add_argument(
+        "--workers", type=positive_int, default=None, help="processes (default: all cores)"
+    )
+    p.add_argument("--backend", choices=BACKENDS, default="local")
+    p.add_argument("--out", type=Path, required=True, help="sweep folder (resumed if present)")
+    p.add_argument("--seed", type=int, default=0, help="base seed of the trials (default 0)")
+    p.add_argument("--duration", type=positive_float, default=None, help="hover for S seconds")
+    p.add_argument("--time-limit-s", type=positive_float, default=None)
+    p.add_argument("--no-sensing", action="store_true", help="fly without wing-loading sensing")
+    p.add_argument("--no-figures", action="store_true", help="no per-trial figures")
+    p.add_argument("--params", type=Path, help="TOML file overriding robot parameters")
+    p.set_defaults(run=_cmd_sweep)

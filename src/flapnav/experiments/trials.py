@@ -1,0 +1,139 @@
+"""Perception trials on the simulated stand: the flight software's detectors on a mounted robot.
+
+A :class:`StandTrial` mounts the robot at a clearance, optionally beside a wall and/or in a
+wind that blows for a time window, drives the pure cosine at a voltage, and feeds every
+sensor frame to a :class:`~flapnav.flight.perception.Perception` (the same objects that run
+in flight). The result holds the events, what the truth says happened (wing contacts), and
+optionally the frames themselves (for replaying them through ``flapnav sense``).
+
+:func:`run_trials` runs many in parallel through the executor; the strike and the free/gust
+batteries of the tests and of the closing measurements are lists of trials.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flapnav.experiments.executor import Task, run_tasks
+from flapnav.flight.calibration import GroundCalibration, WallBounds
+from flapnav.flight.events import ClearanceEstimate, Event
+from flapnav.flight.perception import Perception
+from flapnav.flight.waveform import WingKinematics, wing_voltages
+from flapnav.frames import SENSOR_COLUMNS, MotorCommand, frame_to_row
+from flapnav.params import RobotParams
+from flapnav.sim.kernel import COL
+from flapnav.sim.rig import StandConfig, stand_plant
+
+WIND_FROM = {  # side the wind blows from → air velocity direction (world = body on the stand)
+    "front": (-1.0, 0.0, 0.0),
+    "back": (1.0, 0.0, 0.0),
+    "left": (0.0, -1.0, 0.0),
+    "right": (0.0, 1.0, 0.0),
+}
+
+
+@dataclass(frozen=True)
+class StandTrial:
+    """One perception trial on the stand."""
+
+    voltage_v: float = 12.0
+    clearance_chords: float | None = 3.3
+    wingbeats: int = 40
+    wall_side: str | None = None
+    wall_distance_m: float = 0.062
+    wind_from: str | None = None
+    wind_speed_m_s: float = 1.0
+    wind_start_s: float = 1.0
+    wind_duration_s: float = 1.0
+    kinematics: WingKinematics | None = None  # default: WingKinematics(voltage_v)
+
+
+@dataclass
+class TrialResult:
+    trial: StandTrial
+    events: list[Event]
+    wingbeats: int
+    duration_s: float
+    contact_ticks: tuple[int, int]  # truth: ticks with the left / right wing on the wall
+    estimate: ClearanceEstimate | None  # the ground detector's last clearance estimate
+    skipped_wingbeats: int  # outside the calibrated range
+    rows: np.ndarray | None = field(default=None, repr=False)  # SENSOR_COLUMNS per tick
+
+
+def run_stand_trial(
+    trial: StandTrial,
+    *,
+    ground: GroundCalibration | None = None,
+    bounds: WallBounds | None = None,
+    params: RobotParams | None = None,
+    keep_rows: bool = False,
+    seed: int = 0,
+) -> TrialResult:
+    """Run one trial; perception sees only the sensor frames."""
+    params = params or RobotParams()
+    frequency = params.sim.flap_frequency_hz
+    kinematics = trial.kinematics or WingKinematics(trial.voltage_v)
+    config = StandConfig(
+        trial.voltage_v,
+        trial.clearance_chords,
+        wall_side=trial.wall_side,
+        wall_distance_m=trial.wall_distance_m,
+    )
+    perception = Perception(ground, bounds)
+    wind = None
+    if trial.wind_from is not None:
+        wind = trial.wind_speed_m_s * np.array(WIND_FROM[trial.wind_from])
+    contacts = [0, 0]
+    rows = []
+    with stand_plant(config, params, np.random.default_rng(seed)) as plant:
+        ticks = math.ceil(trial.wingbeats / frequency / plant.tick_dt_s)
+        c_left, c_right = COL["contact_wing_left"], COL["contact_wing_right"]
+        blowing = False
+        for _ in range(ticks):
+            t = plant.t_s
+            if wind is not None:
+                inside = trial.wind_start_s <= t < trial.wind_start_s + trial.wind_duration_s
+                if inside != blowing:
+                    plant.set_wind_m_s(wind if inside else np.zeros(3))
+                    blowing = inside
+            vl, vr = wing_voltages(t, frequency, kinematics)
+            frame = plant.step(MotorCommand(vl, vr))
+            contacts[0] += plant.row[c_left] > 0.5
+            contacts[1] += plant.row[c_right] > 0.5
+            perception.update_frame(frame)
+            if keep_rows:
+                row = np.empty(len(SENSOR_COLUMNS))
+                frame_to_row(frame, row)
+                rows.append(row)
+        duration = plant.t_s
+    return TrialResult(
+        trial,
+        list(perception.events),
+        perception.tracker.wingbeats,
+        duration,
+        (int(contacts[0]), int(contacts[1])),
+        perception.ground.estimate,
+        perception.skipped_wingbeats,
+        np.array(rows) if keep_rows else None,
+    )
+
+
+def run_trials(
+    trials: Sequence[StandTrial],
+    *,
+    workers: int | None = None,
+    seed: int = 0,
+    progress: bool = True,
+    description: str = "stand trials",
+    **kwargs,
+) -> list[TrialResult]:
+    """Run trials in parallel (results in order; seeds from ``seed``, see the executor)."""
+    tasks = [
+        Task(run_stand_trial, (t,), kwargs, label=f"{t.voltage_v:g} V {t.wall_side} {t.wind_from}")
+        for t in trials
+    ]
+    return run_tasks(tasks, workers=workers, seed=seed, progress=progress, description=description)

@@ -1,0 +1,200 @@
+"""Wall-strike sensing from the half-stroke currents (flight software).
+
+Interface: ``StrikeDetector(bounds).update(stats: WingbeatStats) -> list[CollisionEvent]``,
+once per completed wingbeat; :meth:`StrikeDetector.rises` gives one wingbeat's normalised
+rises (for figures and the gust detector).
+
+Per wing w and half-stroke h, at the wing's own drive amplitude V, the rise
+ρ = (i_h − free_h(V) − o) / (bound_h(V) − free_h(V)) measures the half-stroke mean current
+against the calibrated bounds (:class:`~flapnav.flight.calibration.WallBounds`): 0 free,
+1 at the bound. o is a slow baseline offset per wing and half-stroke (the free current
+drifts with clearance, temperature, battery), an average of i_h − free_h(V) over
+``baseline_wingbeats``, frozen while anything looks like a strike and held within
+±``baseline_limit`` of the free current. A wing is struck in a wingbeat when one of its
+half-strokes rises above its bound (ρ ≥ 1); the half-stroke with the larger rise says which
+sweep met the wall, through the calibration's ``loaded_by``: on the simulated stand a wall
+met at the end of a sweep raises the current of the half-stroke that follows the impact
+most (the wing rebounds and the next sweep starts loaded), so it is measured, not assumed.
+
+Confirmation against false positives (the paper allows several strikes at a spot): a
+(wing, sweep) pair must be struck in ``confirm_wingbeats`` of the last ``window_wingbeats``
+wingbeats. When it confirms, the event is two-winged (``front``/``back``) if the other wing
+is struck in the same sweep in at least half that many, else one-winged
+(``front-left`` ...). Each wing struck then stays in its episode, raising no new event
+(whichever sweep), until it has been free for ``clear_wingbeats`` wingbeats in a row.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+from flapnav.flight.calibration import WallBounds
+from flapnav.flight.events import CollisionEvent, Direction
+from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
+
+PAIRS = tuple((wing, sweep) for wing in Wing for sweep in HalfStroke)
+
+
+class FreeReference:
+    """The free half-stroke currents per wing, calibrated and slowly re-baselined.
+
+    ``excess_a(stats)`` gives i_h − free_h(V) − offset per (wing, half-stroke), A; ``rise``
+    the same over the calibrated margin (ρ, see the module docstring); ``adapt`` moves the
+    offsets toward this wingbeat's i_h − free_h(V) (call it only on wingbeats that look
+    free): a running mean over the first ``baseline_wingbeats`` calls, an exponential
+    average over that many afterwards. Offsets stay within ``baseline_limit`` of the free
+    current.
+    """
+
+    def __init__(
+        self, bounds: WallBounds, baseline_wingbeats: float = 100.0, baseline_limit: float = 0.15
+    ) -> None:
+        self.bounds = bounds
+        self._alpha = 1.0 / baseline_wingbeats
+        self._limit = baseline_limit
+        self._adapted = dict.fromkeys(Wing, 0)
+        self._cached: WingbeatStats | None = None
+        self._cached_levels: tuple[dict, dict] = ({}, {})
+        self.offset_a = dict.fromkeys(PAIRS, 0.0)
+
+    @property
+    def adapted_wingbeats(self) -> int:
+        """Wingbeats the baseline has learnt from (the fewer of the two wings')."""
+        return min(self._adapted.values())
+
+    def _levels(self, stats: WingbeatStats):
+        """(free current, bound − free) per pair at this wingbeat's amplitudes (cached)."""
+        if self._cached is not stats:
+            fraction = self.bounds.bound_fraction
+            free, margin = {}, {}
+            for wing, half in PAIRS:
+                entry = self.bounds.half(wing, half)
+                volts = stats.wing(wing).amplitude_v
+                free[wing, half] = entry.free_at_a(volts)
+                margin[wing, half] = fraction * (entry.strike_at_a(volts) - free[wing, half])
+            self._cached, self._cached_levels = stats, (free, margin)
+        return self._cached_levels
+
+    def free_a(self, stats: WingbeatStats) -> dict[tuple[Wing, HalfStroke], float]:
+        """The calibrated free current per (wing, half-stroke) at the wings' amplitudes."""
+        return self._levels(stats)[0]
+
+    def excess_a(self, stats: WingbeatStats) -> dict[tuple[Wing, HalfStroke], float]:
+        free = self.free_a(stats)
+        return {
+            (wing, half): stats.wing(wing).half(half).mean_current_a
+            - free[wing, half]
+            - self.offset_a[wing, half]
+            for wing, half in PAIRS
+        }
+
+    def rise(self, stats: WingbeatStats) -> dict[tuple[Wing, HalfStroke], float]:
+        margin = self._levels(stats)[1]
+        return {pair: x / margin[pair] for pair, x in self.excess_a(stats).items()}
+
+    def adapt(self, stats: WingbeatStats, wings: tuple[Wing, ...] = tuple(Wing)) -> None:
+        free = self.free_a(stats)
+        for wing in wings:
+            self._adapted[wing] += 1
+        for wing, half in PAIRS:
+            if wing in wings:
+                target = stats.wing(wing).half(half).mean_current_a - free[wing, half]
+                o = self.offset_a[wing, half]
+                o += max(self._alpha, 1.0 / self._adapted[wing]) * (target - o)
+                lim = self._limit * free[wing, half]
+                self.offset_a[wing, half] = min(max(o, -lim), lim)
+
+
+class StrikeDetector:
+    """Collision events with one of six directions (see the module docstring)."""
+
+    def __init__(
+        self,
+        bounds: WallBounds | None = None,
+        *,
+        window_wingbeats: int = 4,
+        confirm_wingbeats: int = 3,
+        clear_wingbeats: int = 6,
+        baseline_wingbeats: float = 100.0,
+        baseline_limit: float = 0.15,
+        freeze_rise: float = 0.5,
+    ) -> None:
+        self.bounds = bounds or WallBounds.default()
+        self.reference = FreeReference(self.bounds, baseline_wingbeats, baseline_limit)
+        self._confirm = confirm_wingbeats
+        self._clear = clear_wingbeats
+        self._freeze = freeze_rise
+        self._hits = {pair: deque(maxlen=window_wingbeats) for pair in PAIRS}
+        self._quiet = dict.fromkeys(Wing, 0)
+        self._active = dict.fromkeys(Wing, False)
+        self._strength = {pair: 0.0 for pair in PAIRS}
+        self._sensed = {pair: HalfStroke.FORWARD for pair in PAIRS}
+        self.last_rises: dict[tuple[Wing, HalfStroke], float] = {}
+
+    def rises(self, stats: WingbeatStats) -> dict[tuple[Wing, HalfStroke], float]:
+        """ρ per (wing, half-stroke) for this wingbeat, against the present baseline."""
+        return self.reference.rise(stats)
+
+    def update(self, stats: WingbeatStats) -> list[CollisionEvent]:
+        rises = self.rises(stats)
+        self.last_rises = rises
+        struck: dict[tuple[Wing, HalfStroke], float] = {}
+        calm_wings = []
+        for wing in Wing:
+            fwd, bwd = rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD]
+            half = HalfStroke.FORWARD if fwd >= bwd else HalfStroke.BACKWARD
+            top = max(fwd, bwd)
+            sweep = self.bounds.half(wing, half).loaded_by
+            if top >= 1.0:
+                struck[wing, sweep] = top
+                self._sensed[wing, sweep] = half
+            if top < self._freeze and not self._active[wing]:
+                calm_wings.append(wing)
+        if calm_wings:
+            self.reference.adapt(stats, tuple(calm_wings))
+        for pair in PAIRS:
+            hit = pair in struck
+            self._hits[pair].append(hit)
+            if hit:
+                self._strength[pair] = max(self._strength[pair], struck[pair])
+        for wing in Wing:
+            if any((wing, s) in struck for s in HalfStroke):
+                self._quiet[wing] = 0
+            else:
+                self._quiet[wing] += 1
+                if self._active[wing] and self._quiet[wing] >= self._clear:
+                    self._active[wing] = False
+                    for s in HalfStroke:
+                        self._strength[wing, s] = 0.0
+        return self._confirmations(stats)
+
+    def _confirmations(self, stats: WingbeatStats) -> list[CollisionEvent]:
+        events = []
+        half_confirm = (self._confirm + 1) // 2
+        for sweep in HalfStroke:
+            ready = [
+                wing
+                for wing in Wing
+                if not self._active[wing] and sum(self._hits[wing, sweep]) >= self._confirm
+            ]
+            if not ready:
+                continue
+            if len(ready) == 1:
+                other = Wing.RIGHT if ready[0] is Wing.LEFT else Wing.LEFT
+                if not self._active[other] and sum(self._hits[other, sweep]) >= half_confirm:
+                    ready.append(other)
+            wings = frozenset(ready)
+            pairs = [(w, sweep) for w in wings]
+            strongest = max(pairs, key=lambda p: self._strength[p])
+            for wing in wings:
+                self._active[wing] = True
+            events.append(
+                CollisionEvent(
+                    stats.t_s,
+                    Direction.of(wings, sweep),
+                    self._strength[strongest],
+                    self._sensed[strongest],
+                    stats.index,
+                )
+            )
+        return events

@@ -1,0 +1,205 @@
+"""Ground sensing from the cycle-averaged motor currents (flight software).
+
+Interface: ``GroundDetector(calibration).update(stats: WingbeatStats) -> list[GroundEvent]``,
+once per completed wingbeat; :attr:`GroundDetector.estimate` holds the latest
+:class:`~flapnav.flight.events.ClearanceEstimate` (None until the smoothing window is full),
+:attr:`GroundDetector.state` the confirmed :class:`ClearanceState`.
+
+Per wing, the cycle-mean current and drive amplitude are averaged over the last
+``smoothing_wingbeats`` wingbeats. Against the calibrated 3.3 c̄ threshold i₃.₃(V) of each
+wing at its own amplitude (:meth:`GroundCalibration.threshold_a`), the relative current
+r = i / i₃.₃(V) (both wings' mean) gives the state: ``TOO_HIGH`` above the band's upper
+edge, ``TOO_LOW`` below its lower edge, ``IN_BAND`` between; the edges are the calibrated
+currents at the band's clearances (``band_chords``, default 2.8-3.8 c̄) over i₃.₃(V). A new
+state is confirmed after ``confirm_wingbeats`` wingbeats in a row; each confirmed change is
+a :class:`GroundEvent`. Wingbeats the caller marks ``disturbed`` (a wing strike
+lifts the current for reasons other than the ground) are left out.
+
+The continuous estimate inverts each wing's calibrated current-vs-clearance curve at its
+amplitude (:func:`invert_curve`). The drag in the stroke plane, hence the current, is
+smallest near 2.3 c̄ and rises again closer to the ground, so below the curve's minimum the
+current says nothing new: the estimate is taken on the branch above the minimum and, where
+the current also matches a clearance below it, that one is given as the alternative (the
+reading is ambiguous). Above a ceiling (the current within ``ceiling_fraction`` of the
+ground-effect depth from its far-field value, about 4-5 c̄) the curve is flat and no clearance
+is given. Limits: the wingbeat's voltage must be near the calibrated 10-15 V (the table is
+extrapolated linearly outside); at 14-15 V on the simulated stand the stroke reaches its
+hinge limit below ~3 c̄ and the curve's minimum moves up to ~3 c̄.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from flapnav.flight.calibration import GroundCalibration
+from flapnav.flight.events import ClearanceEstimate, ClearanceState, GroundEvent
+from flapnav.flight.wingbeat import Wing, WingbeatStats
+
+FIT_CLEARANCE_CHORDS = 3.3
+
+
+@dataclass(frozen=True, slots=True)
+class CurveReading:
+    """What one current says on one calibrated current-vs-clearance curve (chords)."""
+
+    clearance_chords: float | None  # on the branch above the minimum; None above the ceiling
+    alternative_chords: float | None  # below the minimum, when the current matches there too
+    minimum_chords: float
+    ceiling_chords: float
+    slope_a_per_chord: float  # of the branch at the reading (0 when none)
+
+
+def invert_curve(
+    clearances_chords: np.ndarray,
+    currents_a: np.ndarray,
+    current_a: float,
+    ceiling_fraction: float = 0.05,
+    rise_tolerance: float = 0.002,
+) -> CurveReading:
+    """Read ``current_a`` off a current-vs-clearance curve (clearances ascending).
+
+    The branch above the minimum runs from the largest clearance down to the first minimum
+    met on the way (the curve rising again by more than ``rise_tolerance`` of its far-field
+    value past the lowest point so far ends it); made non-decreasing, it is inverted by
+    linear interpolation. Below that minimum, the nearest clearance where the curve comes
+    back up to ``current_a`` is the alternative.
+    """
+    h = np.asarray(clearances_chords, dtype=float)
+    c = np.asarray(currents_a, dtype=float)
+    n = len(h)
+    c_far = float(c[-1])
+    tolerance = rise_tolerance * abs(c_far)
+    k = n - 1
+    for j in range(n - 2, -1, -1):
+        if c[j] < c[k]:
+            k = j
+        elif c[j] > c[k] + tolerance:
+            break
+    h_min, c_min = float(h[k]), float(c[k])
+    up_h, up_c = h[k:], np.maximum.accumulate(c[k:])
+    ceiling_a = c_far - ceiling_fraction * (c_far - c_min)
+    keep = np.concatenate(([True], np.diff(up_c) > 0.0))
+    up_h, up_c = up_h[keep], up_c[keep]
+    if len(up_c) < 2:
+        return CurveReading(None, None, h_min, h_min, 0.0)
+    ceiling_chords = float(np.interp(ceiling_a, up_c, up_h))
+    if current_a >= ceiling_a:
+        return CurveReading(None, None, h_min, ceiling_chords, 0.0)
+    if current_a <= c_min:
+        return CurveReading(h_min, None, h_min, ceiling_chords, 0.0)
+    upper = float(np.interp(current_a, up_c, up_h))
+    j = int(np.clip(np.searchsorted(up_c, current_a), 1, len(up_c) - 1))
+    slope = float((up_c[j] - up_c[j - 1]) / (up_h[j] - up_h[j - 1]))
+    alternative = None
+    for j in range(k - 1, -1, -1):
+        if c[j] >= current_a:
+            w = (current_a - c[j + 1]) / (c[j] - c[j + 1])
+            alternative = float(h[j + 1] + w * (h[j] - h[j + 1]))
+            break
+    return CurveReading(upper, alternative, h_min, ceiling_chords, slope)
+
+
+class GroundDetector:
+    """Clearance state and estimate from the cycle-mean currents (see the module docstring).
+
+    Args:
+        calibration: the ground calibration (default: the package's).
+        smoothing_wingbeats: wingbeats averaged per reading.
+        confirm_wingbeats: wingbeats in a row a new state needs to be confirmed.
+        relative_scatter: one wingbeat's cycle-mean current scatter over its value (for the
+            estimate's uncertainty; ~0.1 % on the simulated stand).
+        ceiling_fraction: see :func:`invert_curve`.
+    """
+
+    def __init__(
+        self,
+        calibration: GroundCalibration | None = None,
+        *,
+        smoothing_wingbeats: int = 4,
+        confirm_wingbeats: int = 3,
+        relative_scatter: float = 0.0015,
+        ceiling_fraction: float = 0.05,
+    ) -> None:
+        self.calibration = calibration or GroundCalibration.default()
+        self._window = (deque(maxlen=smoothing_wingbeats), deque(maxlen=smoothing_wingbeats))
+        self._confirm = confirm_wingbeats
+        self._scatter = relative_scatter / math.sqrt(smoothing_wingbeats)
+        self._ceiling_fraction = ceiling_fraction
+        self._candidate: ClearanceState | None = None
+        self._candidate_count = 0
+        self.state: ClearanceState | None = None
+        self.estimate: ClearanceEstimate | None = None
+
+    def band_edges(self, wing: Wing, voltage_v: float) -> tuple[float, float]:
+        """(low, high) edges of the band for ``wing`` at ``voltage_v``, as currents over the
+        3.3 c̄ threshold."""
+        cal = self.calibration
+        threshold = cal.threshold_a(wing, voltage_v)
+        low, high = (cal.current_at_a(wing, voltage_v, b) for b in cal.band_chords)
+        return low / threshold, high / threshold
+
+    def update(self, stats: WingbeatStats, *, disturbed: bool = False) -> list[GroundEvent]:
+        """Take one wingbeat; ``disturbed`` (a strike-like rise seen by the strike detector)
+        keeps it out of the average."""
+        if disturbed:
+            return []
+        for wing, window in zip(Wing, self._window, strict=True):
+            w = stats.wing(wing)
+            window.append((w.mean_current_a, w.amplitude_v))
+        if len(self._window[0]) < self._window[0].maxlen:
+            return []
+        estimate = self._estimate(stats.t_s)
+        self.estimate = estimate
+        if estimate.state is self._candidate:
+            self._candidate_count += 1
+        else:
+            self._candidate, self._candidate_count = estimate.state, 1
+        if self._candidate_count >= self._confirm and self._candidate is not self.state:
+            previous, self.state = self.state, self._candidate
+            return [GroundEvent(stats.t_s, self.state, previous, estimate, stats.index)]
+        return []
+
+    def _estimate(self, t_s: float) -> ClearanceEstimate:
+        cal = self.calibration
+        h = np.asarray(cal.clearances_chords)
+        relative, lows, highs, readings, sigmas = [], [], [], [], []
+        for wing, window in zip(Wing, self._window, strict=True):
+            current = sum(i for i, _ in window) / len(window)
+            voltage = sum(v for _, v in window) / len(window)
+            relative.append(current / cal.threshold_a(wing, voltage))
+            low, high = self.band_edges(wing, voltage)
+            lows.append(low)
+            highs.append(high)
+            reading = invert_curve(h, cal.curve_a(wing, voltage), current, self._ceiling_fraction)
+            readings.append(reading)
+            slope = reading.slope_a_per_chord
+            sigmas.append(self._scatter * current / slope if slope > 0.0 else math.inf)
+        r = 0.5 * (relative[0] + relative[1])
+        if r > 0.5 * (highs[0] + highs[1]):
+            state = ClearanceState.TOO_HIGH
+        elif r < 0.5 * (lows[0] + lows[1]):
+            state = ClearanceState.TOO_LOW
+        else:
+            state = ClearanceState.IN_BAND
+        left, right = (x.clearance_chords for x in readings)
+        both = None if left is None or right is None else 0.5 * (left + right)
+        alternatives = [x.alternative_chords for x in readings]
+        alternative = None if None in alternatives else 0.5 * (alternatives[0] + alternatives[1])
+        uncertainty = 0.5 * math.hypot(*sigmas) if both is not None else math.inf
+        return ClearanceEstimate(
+            t_s=t_s,
+            state=state,
+            clearance_chords=both,
+            clearance_m=None if both is None else both * cal.chord_m,
+            alternative_chords=alternative,
+            uncertainty_chords=uncertainty,
+            minimum_chords=0.5 * (readings[0].minimum_chords + readings[1].minimum_chords),
+            ceiling_chords=0.5 * (readings[0].ceiling_chords + readings[1].ceiling_chords),
+            relative_current=r,
+            left_chords=left,
+            right_chords=right,
+        )

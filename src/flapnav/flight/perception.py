@@ -1,0 +1,127 @@
+"""The perception pipeline: wingbeat statistics feeding the three detectors, sample by sample.
+
+``Perception.update(t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a)``
+(or ``update_frame(frame)``) takes one sample and returns the events it confirmed: the same
+object runs online in flight and offline on a recording (``flapnav sense``). With
+``record=True`` it also keeps every wingbeat's statistics, clearance estimate and strike
+rises (:attr:`history`) for figures. Each wingbeat's means are first corrected for the
+drive bias (the ground calibration's :class:`~flapnav.flight.calibration.BiasResponse`,
+when it has one), as all calibrations were made without bias. Wingbeats in which a
+half-stroke rises beyond ``strike_like_rise`` of its strike bound are kept from the ground
+detector. Wingbeats driven outside what the calibrations cover (amplitude or bias more than
+``range_margin_v`` beyond their measured ranges) go to no detector at all: extrapolated
+free currents are not trustworthy enough for signals of a few per cent; nor do the first
+``settle_wingbeats`` (the motors' start-up). :attr:`skipped_wingbeats` counts both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from flapnav.flight.calibration import GroundCalibration, WallBounds
+from flapnav.flight.collision import StrikeDetector
+from flapnav.flight.events import ClearanceEstimate, Event
+from flapnav.flight.ground import GroundDetector
+from flapnav.flight.gust import GustDetector
+from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats, WingbeatTracker
+from flapnav.frames import SensorFrame
+
+
+@dataclass(frozen=True, slots=True)
+class WingbeatRecord:
+    """One wingbeat as perception saw it."""
+
+    stats: WingbeatStats
+    estimate: ClearanceEstimate | None
+    rises: dict[tuple[Wing, HalfStroke], float]
+
+
+class Perception:
+    """Wingbeat tracker + ground, strike and gust detectors (see the module docstring)."""
+
+    def __init__(
+        self,
+        ground: GroundCalibration | None = None,
+        bounds: WallBounds | None = None,
+        *,
+        tracker: WingbeatTracker | None = None,
+        record: bool = False,
+        strike_like_rise: float = 0.5,
+        range_margin_v: float = 0.25,
+        settle_wingbeats: int = 4,
+    ) -> None:
+        ground = ground or GroundCalibration.default()
+        bounds = bounds or WallBounds.default()
+        self.tracker = tracker or WingbeatTracker()
+        self.bias_response = ground.bias_response
+        self.ground = GroundDetector(ground)
+        self.strikes = StrikeDetector(bounds)
+        self.gusts = GustDetector(bounds)
+        self.strike_like_rise = strike_like_rise
+        self.voltage_range_v = (
+            max(min(ground.voltages_v), min(bounds.voltages_v)) - range_margin_v,
+            min(max(ground.voltages_v), max(bounds.voltages_v)) + range_margin_v,
+        )
+        if self.bias_response is None:
+            self.bias_range_v = (-range_margin_v, range_margin_v)
+        else:
+            b = self.bias_response.biases_v
+            self.bias_range_v = (min(b) - range_margin_v, max(b) + range_margin_v)
+        self.settle_wingbeats = settle_wingbeats
+        self.skipped_wingbeats = 0
+        self.events: list[Event] = []
+        self.history: list[WingbeatRecord] | None = [] if record else None
+
+    def update(
+        self,
+        t_s: float,
+        voltage_left_v: float,
+        voltage_right_v: float,
+        current_left_a: float,
+        current_right_a: float,
+    ) -> list[Event]:
+        stats = self.tracker.update(
+            t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a
+        )
+        if stats is None:
+            return []
+        return self.update_wingbeat(stats)
+
+    def update_frame(self, frame: SensorFrame) -> list[Event]:
+        return self.update(
+            frame.t_s,
+            frame.voltage_left_v,
+            frame.voltage_right_v,
+            frame.current_left_a,
+            frame.current_right_a,
+        )
+
+    def calibrated(self, stats: WingbeatStats) -> bool:
+        """Whether both wings' amplitude and bias lie inside what the calibrations cover."""
+        (v_lo, v_hi), (b_lo, b_hi) = self.voltage_range_v, self.bias_range_v
+        return all(
+            v_lo <= w.amplitude_v <= v_hi and b_lo <= w.bias_v <= b_hi
+            for w in (stats.left, stats.right)
+        )
+
+    def update_wingbeat(self, stats: WingbeatStats) -> list[Event]:
+        """Feed one completed wingbeat to the detectors (bias-corrected first)."""
+        if stats.index < self.settle_wingbeats or not self.calibrated(stats):
+            self.skipped_wingbeats += 1
+            if self.history is not None:
+                self.history.append(WingbeatRecord(stats, None, {}))
+            return []
+        if self.bias_response is not None:
+            stats = self.bias_response.correct(stats)
+        events: list[Event] = []
+        events += self.strikes.update(stats)
+        events += self.gusts.update(stats)
+        rises = self.strikes.last_rises
+        disturbed = max(rises.values()) >= self.strike_like_rise
+        events += self.ground.update(stats, disturbed=disturbed)
+        if self.history is not None:
+            self.history.append(
+                WingbeatRecord(stats, self.ground.estimate, dict(self.strikes.last_rises))
+            )
+        self.events += events
+        return events

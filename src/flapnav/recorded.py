@@ -1,0 +1,223 @@
+"""Recorded sensor data for ``flapnav sense``: a CSV from a real robot, or a flight's log.
+
+CSV format (one row per sample, comma-separated, UTF-8, a header line first):
+
+- required columns, named exactly: ``t_s`` (s, strictly increasing), ``voltage_left_v``,
+  ``voltage_right_v`` (the drive voltage applied to each motor, V: what the firmware
+  commands, positive driving the stroke toward the head), ``current_left_a``,
+  ``current_right_a`` (each motor driver's sensed DC-bus current, A, as sampled);
+- optional IMU columns (body frame: x head, y left, z thrust axis), used where present:
+  ``gyro_x_rad_s, gyro_y_rad_s, gyro_z_rad_s, accel_x_m_s2, accel_y_m_s2, accel_z_m_s2``;
+  an empty field or ``nan`` is a sample the IMU did not deliver; other columns are ignored;
+- sample rate at least 1 kHz (the median interval at most 1 ms), uniform or not; no
+  interval longer than 2 ms (a longer gap is an error: the 200 Hz filter and the wingbeat
+  phase need the stream).
+
+The currents' offset and scale must be what the calibrations assume (for another robot,
+calibrate it and pass its calibration files to ``flapnav sense``). A flight log
+(``log.parquet``, :mod:`flapnav.logs`) is read the same way; only the sensor columns are
+read, never the simulator's truth.
+
+Every problem is a :class:`~flapnav.config.ConfigError` naming the file, the column (with
+the data row, counted from 0, as ``column[row]``) and the reason; the line number in the
+file is in the reason.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from flapnav.config import WHOLE_FILE, ConfigError
+
+REQUIRED_COLUMNS = ("t_s", "voltage_left_v", "voltage_right_v", "current_left_a", "current_right_a")
+IMU_COLUMNS = (
+    "gyro_x_rad_s",
+    "gyro_y_rad_s",
+    "gyro_z_rad_s",
+    "accel_x_m_s2",
+    "accel_y_m_s2",
+    "accel_z_m_s2",
+)
+MIN_RATE_HZ = 1000.0
+MAX_GAP_S = 0.002
+_RATE_TOLERANCE = 1e-6  # relative, on the median interval
+
+
+@dataclass(frozen=True)
+class Recording:
+    """Sensor samples of a recording: ``columns`` maps each read column to its array."""
+
+    path: Path
+    columns: dict[str, np.ndarray] = field(repr=False)
+
+    @property
+    def t_s(self) -> np.ndarray:
+        return self.columns["t_s"]
+
+    @property
+    def samples(self) -> int:
+        return len(self.t_s)
+
+    @property
+    def rate_hz(self) -> float:
+        """Median sample rate."""
+        return 1.0 / float(np.median(np.diff(self.t_s)))
+
+    @property
+    def has_imu(self) -> bool:
+        return all(name in self.columns for name in IMU_COLUMNS)
+
+    def rows(self) -> Iterator[tuple[float, float, float, float, float]]:
+        """(t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a) per sample."""
+        arrays = [self.columns[name].tolist() for name in REQUIRED_COLUMNS]
+        return zip(*arrays, strict=True)
+
+
+def _parse(text: str, file: str, column: str, row: int, line: int, required: bool) -> float:
+    stripped = text.strip()
+    if not stripped:
+        if required:
+            raise ConfigError(file, f"{column}[{row}]", f"empty value (line {line})")
+        return math.nan
+    try:
+        value = float(stripped)
+    except ValueError:
+        raise ConfigError(
+            file, f"{column}[{row}]", f"not a number: {stripped!r} (line {line})"
+        ) from None
+    if math.isnan(value):
+        if required:
+            raise ConfigError(file, f"{column}[{row}]", f"NaN in a required column (line {line})")
+        return value
+    if math.isinf(value):
+        raise ConfigError(file, f"{column}[{row}]", f"not finite: {stripped!r} (line {line})")
+    return value
+
+
+def check_timing(t_s: np.ndarray, file: str, first_line: int | None = None) -> None:
+    """ConfigError unless ``t_s`` strictly increases at ≥ 1 kHz with no gap over 2 ms."""
+    if len(t_s) < 2:
+        raise ConfigError(file, "t_s", f"needs at least two samples, has {len(t_s)}")
+    dt = np.diff(t_s)
+
+    def where(k: int) -> str:
+        return "" if first_line is None else f" (line {first_line + k})"
+
+    bad = np.flatnonzero(~(dt > 0.0))
+    if len(bad):
+        k = int(bad[0]) + 1
+        raise ConfigError(
+            file,
+            f"t_s[{k}]",
+            f"time must increase: {t_s[k]!r} after {t_s[k - 1]!r}{where(k)}",
+        )
+    median = float(np.median(dt))
+    if median > (1.0 + _RATE_TOLERANCE) / MIN_RATE_HZ:
+        raise ConfigError(
+            file, "t_s", f"sample rate {1.0 / median:.0f} Hz is below {MIN_RATE_HZ:.0f} Hz"
+        )
+    gaps = np.flatnonzero(dt > MAX_GAP_S * (1.0 + _RATE_TOLERANCE))
+    if len(gaps):
+        k = int(gaps[0]) + 1
+        raise ConfigError(
+            file,
+            f"t_s[{k}]",
+            f"gap of {1e3 * dt[k - 1]:.2f} ms before this sample (at most "
+            f"{1e3 * MAX_GAP_S:g} ms){where(k)}",
+        )
+
+
+def read_csv(path: str | Path) -> Recording:
+    """Read and validate a recorded CSV (see the module docstring)."""
+    file = str(path)
+    try:
+        handle = Path(path).open(newline="", encoding="utf-8")
+    except OSError as err:
+        raise ConfigError(file, WHOLE_FILE, f"cannot read file: {err.strerror or err}") from err
+    with handle:
+        try:
+            reader = csv.reader(handle)
+            header = next(reader, None)
+            if header is None:
+                raise ConfigError(file, WHOLE_FILE, "empty file: no header line")
+            names = [name.strip() for name in header]
+            missing = [name for name in REQUIRED_COLUMNS if name not in names]
+            if missing:
+                raise ConfigError(
+                    file,
+                    missing[0],
+                    f"missing column (required: {', '.join(REQUIRED_COLUMNS)}; "
+                    f"the header has: {', '.join(names)})",
+                )
+            duplicates = sorted({n for n in names if names.count(n) > 1 and n})
+            if duplicates:
+                raise ConfigError(file, duplicates[0], "column appears more than once")
+            wanted = list(REQUIRED_COLUMNS) + [n for n in IMU_COLUMNS if n in names]
+            index = [names.index(n) for n in wanted]
+            required = [n in REQUIRED_COLUMNS for n in wanted]
+            values: list[list[float]] = [[] for _ in wanted]
+            row = 0
+            for line, fields in enumerate(reader, start=2):
+                if not fields or all(not f.strip() for f in fields):
+                    continue
+                if len(fields) != len(names):
+                    raise ConfigError(
+                        file,
+                        f"row {row}",
+                        f"has {len(fields)} fields, the header {len(names)} (line {line})",
+                    )
+                for out, k, name, req in zip(values, index, wanted, required, strict=True):
+                    out.append(_parse(fields[k], file, name, row, line, req))
+                row += 1
+        except UnicodeDecodeError as err:
+            raise ConfigError(file, WHOLE_FILE, f"not UTF-8 text: {err}") from err
+        except csv.Error as err:
+            raise ConfigError(file, WHOLE_FILE, f"not a valid CSV file: {err}") from err
+    if row == 0:
+        raise ConfigError(file, WHOLE_FILE, "no data rows after the header")
+    columns = {name: np.array(v, dtype=float) for name, v in zip(wanted, values, strict=True)}
+    check_timing(columns["t_s"], file, first_line=2)
+    return Recording(Path(path), columns)
+
+
+def read_flight_log(path: str | Path) -> Recording:
+    """The sensor columns of a flight's ``log.parquet`` (the truth columns are not read)."""
+    from flapnav.logs import read_log
+
+    file = str(path)
+    if not Path(path).is_file():
+        raise ConfigError(file, WHOLE_FILE, "cannot read file: no such file")
+    try:
+        import pyarrow.parquet as pq
+
+        names = pq.read_schema(path).names
+    except (OSError, ValueError) as err:
+        raise ConfigError(file, WHOLE_FILE, f"not a readable Parquet log: {err}") from err
+    missing = [name for name in REQUIRED_COLUMNS if name not in names]
+    if missing:
+        raise ConfigError(file, missing[0], "missing column in the flight log")
+    wanted = list(REQUIRED_COLUMNS) + [n for n in IMU_COLUMNS if n in names]
+    columns = {name: np.asarray(v, dtype=float) for name, v in read_log(path, wanted).items()}
+    if len(columns["t_s"]) == 0:
+        raise ConfigError(file, WHOLE_FILE, "no data rows")
+    for name in REQUIRED_COLUMNS:
+        bad = np.flatnonzero(~np.isfinite(columns[name]))
+        if len(bad):
+            raise ConfigError(
+                file, f"{name}[{int(bad[0])}]", "NaN or infinite in a required column"
+            )
+    check_timing(columns["t_s"], file)
+    return Recording(Path(path), columns)
+
+
+def read_recording(path: str | Path) -> Recording:
+    """A recorded CSV, or a flight log when the file name ends in ``.parquet``."""
+    if str(path).lower().endswith(".parquet"):
+        return read_flight_log(path)
+    return read_csv(path)

@@ -1,0 +1,262 @@
+"""Perception detectors: stand batteries (strikes, free runs, gusts, clearance) and units.
+
+The batteries run the flight software's Perception on sensor frames of the simulated stand
+(flapnav.experiments.trials); truth is used only to score. Rates and errors are printed
+with ``-s`` for the record.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flapnav.flight
+from flapnav.experiments.trials import StandTrial, run_trials
+from flapnav.flight.calibration import GroundCalibration, WallBounds
+from flapnav.flight.collision import StrikeDetector
+from flapnav.flight.events import (
+    ClearanceState,
+    CollisionEvent,
+    Direction,
+    GroundEvent,
+    GustEvent,
+    WindSide,
+    event_json,
+)
+from flapnav.flight.ground import GroundDetector, invert_curve
+from flapnav.flight.waveform import WingKinematics
+from flapnav.flight.wingbeat import HalfStroke, HalfStrokeStats, Wing, WingbeatStats, WingStats
+
+WORKERS = min(2, os.cpu_count() or 1)
+DIRECTIONS = ("front", "back", "front-left", "back-left", "front-right", "back-right")
+
+
+def collisions(result) -> list[CollisionEvent]:
+    return [e for e in result.events if isinstance(e, CollisionEvent)]
+
+
+def gusts(result) -> list[GustEvent]:
+    return [e for e in result.events if isinstance(e, GustEvent)]
+
+
+# --- batteries --------------------------------------------------------------------------------
+def test_strike_battery_all_six_directions() -> None:
+    trials = [
+        StandTrial(v, 3.3, 20, wall_side=side, wall_distance_m=d)
+        for v in (10.0, 11.0, 12.0, 13.0, 14.0, 15.0)
+        for d in (0.058, 0.062)
+        for side in DIRECTIONS
+    ]
+    trials += [
+        StandTrial(v, c, 20, wall_side=side)
+        for v in (10.0, 12.0, 14.0)
+        for c in (2.5, 4.5)
+        for side in DIRECTIONS
+    ]
+    trials += [StandTrial(8.0, 3.3, 20, wall_side=s, wall_distance_m=0.056) for s in DIRECTIONS]
+    trials += [StandTrial(9.0, 3.3, 20, wall_side=s, wall_distance_m=0.059) for s in DIRECTIONS]
+    results = run_trials(trials, workers=WORKERS, seed=11, progress=False)
+    right = 0
+    for r in results:
+        events = collisions(r)
+        assert sum(r.contact_ticks) > 0, r.trial  # the wall is really struck
+        if events and all(e.direction.value == r.trial.wall_side for e in events):
+            right += 1
+    rate = right / len(results)
+    print(f"strike battery: {right}/{len(results)} detected with the right direction")
+    assert rate >= 0.98
+
+
+FREE_KINEMATICS = (
+    WingKinematics(0.0, differential_v=0.5),
+    WingKinematics(0.0, differential_v=-1.0),
+    WingKinematics(0.0, bias_v=1.5),
+    WingKinematics(0.0, bias_v=-2.5),
+    WingKinematics(0.0, split=0.1),
+    WingKinematics(0.0, split=-0.15),
+    WingKinematics(0.0, differential_v=0.5, bias_v=1.0, split=0.05),
+)
+
+
+def test_no_false_events_on_free_stand_runs() -> None:
+    trials = [
+        StandTrial(v, c, 40)
+        for v in (8.0, 9.0, 10.0, 12.0, 14.0, 15.0)
+        for c in (1.5, 2.0, 2.3, 3.3, 4.0, 6.0, None)
+    ]
+    trials += [
+        StandTrial(v, 3.3, 40, kinematics=dataclasses.replace(k, amplitude_v=v))
+        for v in (9.0, 11.0, 13.0)
+        for k in FREE_KINEMATICS
+    ]
+    results = run_trials(trials, workers=WORKERS, seed=12, progress=False)
+    seconds = sum(r.duration_s for r in results)
+    wrong = [(r.trial, r.events) for r in results if collisions(r) or gusts(r)]
+    print(f"free stand: {len(results)} runs, {seconds:.1f} s, false events: {len(wrong)}")
+    assert not wrong
+
+
+def test_gusts_are_gusts_and_never_collisions() -> None:
+    trials = [
+        StandTrial(v, c, 80, wind_from=side, wind_start_s=1.0, wind_duration_s=1.0)
+        for v in (8.0, 10.0, 12.0, 14.0, 15.0)
+        for c in (3.3, None)
+        for side in ("front", "back", "left", "right")
+    ]
+    results = run_trials(trials, workers=WORKERS, seed=13, progress=False)
+    classified = 0
+    for r in results:
+        assert not collisions(r), (r.trial, r.events)
+        events = gusts(r)
+        if events and all(e.side.value == r.trial.wind_from for e in events):
+            assert 1.0 < events[0].t_s < 2.0
+            classified += 1
+    rate = classified / len(results)
+    print(f"gusts: {classified}/{len(results)} classified as gusts from the right side")
+    assert rate >= 0.9
+
+
+def test_clearance_estimate_in_the_ground_effect_band() -> None:
+    trials = [
+        StandTrial(v, c, 30)
+        for v in (9.0, 10.0, 12.0)
+        for c in (2.0, 2.3, 2.5, 2.8, 3.0, 3.3, 3.6, 4.0)
+    ]
+    results = run_trials(trials, workers=WORKERS, seed=14, progress=False)
+    errors = []
+    for r in results:
+        truth = r.trial.clearance_chords
+        est = r.estimate
+        assert est is not None
+        if truth >= 3.8 and est.clearance_chords is None:  # the curve flattens out there
+            assert est.ceiling_chords < truth + 0.3
+            continue
+        if truth >= 2.3:
+            assert est.clearance_chords is not None, r.trial
+            errors.append(est.clearance_chords - truth)
+        else:  # below the drag minimum: ambiguous, the alternative is the reading
+            assert est.ambiguous, r.trial
+            errors.append(est.alternative_chords - truth)
+        band = ClearanceState.TOO_LOW if truth < 2.8 else ClearanceState.IN_BAND
+        if truth > 3.8:
+            band = ClearanceState.TOO_HIGH
+        if abs(truth - 2.8) > 0.05 and truth != 2.0:
+            assert est.state is band, (r.trial, est.state)
+    errors = np.abs(errors)
+    print(f"clearance 2-4 c̄: mean |error| {errors.mean():.3f} c̄, max {errors.max():.3f} c̄")
+    assert errors.max() < 0.2
+    assert errors.mean() < 0.08
+
+
+# --- units ------------------------------------------------------------------------------------
+def test_direction_values() -> None:
+    assert [d.value for d in Direction] == list(DIRECTIONS)
+    assert Direction.of(frozenset(Wing), HalfStroke.FORWARD) is Direction.FRONT
+    assert Direction.of(frozenset({Wing.RIGHT}), HalfStroke.BACKWARD) is Direction.BACK_RIGHT
+    for d in Direction:
+        assert Direction.of(d.wings, d.sweep) is d
+    assert [s.value for s in ClearanceState] == ["too_high", "in_band", "too_low"]
+    assert {s.value for s in WindSide} == {"front", "back", "left", "right"}
+
+
+def _stats(index: int, halves: dict[tuple[Wing, HalfStroke], float], volts=12.0) -> WingbeatStats:
+    period = 1 / 34
+    t0 = index * period
+    wings = []
+    for wing in Wing:
+        f, b = halves[wing, HalfStroke.FORWARD], halves[wing, HalfStroke.BACKWARD]
+        wings.append(
+            WingStats(
+                t0,
+                t0 + period,
+                0.5 * (f + b),
+                HalfStrokeStats(f, 2 * f, period / 2),
+                HalfStrokeStats(b, 2 * b, period / 2),
+                volts,
+                0.0,
+            )
+        )
+    return WingbeatStats(index, t0 + period, wings[0], wings[1])
+
+
+def _free(bounds: WallBounds, volts=12.0) -> dict[tuple[Wing, HalfStroke], float]:
+    return {(w, h): bounds.half(w, h).free_at_a(volts) for w in Wing for h in HalfStroke}
+
+
+def test_strike_confirmation_and_episodes() -> None:
+    bounds = WallBounds.default()
+    free = _free(bounds)
+    struck = dict(free)
+    for wing in Wing:  # a wall ahead loads the backward half-stroke most (calibrated)
+        struck[wing, HalfStroke.BACKWARD] = 1.3 * bounds.bound_a(wing, HalfStroke.BACKWARD, 12.0)
+    detector = StrikeDetector(bounds)
+    pattern = [free, struck, free, free, struck, free, struck, free, free]  # never 3 in 4
+    assert not [e for k, h in enumerate(pattern) for e in detector.update(_stats(k, h))]
+    events = [e for k in range(20, 30) for e in detector.update(_stats(k, struck))]
+    assert [e.direction for e in events] == [Direction.FRONT]
+    assert events[0].wingbeat == 22 and events[0].half_stroke is HalfStroke.BACKWARD
+    for k in range(30, 36):  # quiet long enough: the episode ends
+        assert not detector.update(_stats(k, free))
+    left_back = dict(free)
+    left_back[Wing.LEFT, HalfStroke.FORWARD] *= 1.25
+    events = [e for k in range(40, 44) for e in detector.update(_stats(k, left_back))]
+    assert [e.direction for e in events] == [Direction.BACK_LEFT]
+    assert json_ok(events[0])
+
+
+def json_ok(event) -> bool:
+    entry = event_json(event)
+    return entry["kind"] == "collision" and entry["direction"] == event.direction.value
+
+
+def test_ground_detector_states_and_estimate() -> None:
+    cal = GroundCalibration.default()
+    detector = GroundDetector(cal)
+    events = []
+    for k, h in enumerate([3.3] * 8 + [2.5] * 8 + [6.0] * 8):
+        i = {w: cal.current_at_a(w, 12.0, h) for w in Wing}
+        halves = {(w, s): i[w] for w in Wing for s in HalfStroke}
+        events += detector.update(_stats(k, halves))
+        if h == 2.5 and detector.estimate is not None and detector.state is ClearanceState.TOO_LOW:
+            assert detector.estimate.clearance_chords == pytest.approx(2.5, abs=0.02)
+    states = [e.state for e in events]
+    assert states[:2] == [ClearanceState.IN_BAND, ClearanceState.TOO_LOW]
+    assert states[-1] is ClearanceState.TOO_HIGH  # (the running mean may cross the band)
+    assert isinstance(events[0], GroundEvent) and events[0].previous is None
+    assert events[0].estimate.clearance_chords == pytest.approx(3.3, abs=0.02)
+    assert events[-1].estimate.clearance_chords is None  # 6 c̄: above the ceiling
+    assert event_json(events[1])["clearance_chords"] == pytest.approx(2.5, abs=0.02)
+
+
+def test_invert_curve() -> None:
+    h = np.linspace(1.5, 8.0, 66)
+    c = 1.0 - 0.05 * np.exp(-0.5 * ((h - 2.3) / 0.75) ** 2) * (h < 5.5)
+    reading = invert_curve(h, c, float(np.interp(3.0, h, c)))
+    assert reading.clearance_chords == pytest.approx(3.0, abs=0.01)
+    assert reading.minimum_chords == pytest.approx(2.3, abs=0.1)
+    assert reading.alternative_chords == pytest.approx(1.6, abs=0.02)
+    assert reading.slope_a_per_chord > 0.0
+    far = invert_curve(h, c, 0.9999)
+    assert far.clearance_chords is None and far.ceiling_chords > 3.5
+    bottom = invert_curve(h, c, 0.9)
+    assert bottom.clearance_chords == pytest.approx(bottom.minimum_chords)
+
+
+def test_flight_software_never_imports_the_simulator() -> None:
+    root = Path(flapnav.flight.__file__).parent
+    for path in sorted(root.glob("*.py")):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [node.module or ""]
+            for name in names:
+                assert not name.startswith("flapnav.sim"), (path.name, name)
+                assert not name.startswith("flapnav.experiments"), (path.name, name)

@@ -1,0 +1,92 @@
+"""``flapnav sense`` on recordings of stand runs gives the events the online detectors gave."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flapnav.cli import main
+from flapnav.experiments.sense import sense
+from flapnav.experiments.trials import StandTrial, run_trials
+from flapnav.flight.events import event_json
+from flapnav.frames import SENSOR_COLUMNS
+from flapnav.logs import LogWriter
+
+WORKERS = min(2, os.cpu_count() or 1)
+TRIALS = (
+    StandTrial(12.0, 3.3, 24, wall_side="front-left"),
+    StandTrial(10.0, 3.3, 70, wind_from="front", wind_start_s=1.0, wind_duration_s=0.8),
+    StandTrial(9.0, 2.5, 24, wall_side="back", wall_distance_m=0.059),
+)
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return run_trials(list(TRIALS), workers=WORKERS, seed=21, progress=False, keep_rows=True)
+
+
+def write_csv(path: Path, rows: np.ndarray, keep: np.ndarray | None = None) -> Path:
+    """The recorded-CSV format: header, all sensor columns, absent samples as empty fields."""
+    lines = [",".join(SENSOR_COLUMNS)]
+    for k, row in enumerate(rows):
+        if keep is not None and not keep[k]:
+            continue
+        lines.append(",".join("" if np.isnan(x) else repr(float(x)) for x in row))
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_online_events_are_what_the_stand_should_give(runs) -> None:
+    kinds = [sorted({e.kind.value for e in r.events}) for r in runs]
+    assert kinds == [["collision"], ["ground", "gust"], ["collision"]]
+    assert runs[0].events[0].direction.value == "front-left"
+    assert runs[2].events[0].direction.value == "back"
+
+
+def test_sense_on_csv_equals_online(runs, tmp_path: Path) -> None:
+    for k, r in enumerate(runs):
+        path = write_csv(tmp_path / f"run{k}.csv", r.rows)
+        result = sense(path, tmp_path / f"out{k}")
+        online = [event_json(e) for e in r.events]
+        assert [event_json(e) for e in result.events] == online
+        assert json.loads((tmp_path / f"out{k}" / "events.json").read_text()) == online
+        for name in ("sense_currents.png", "sense_clearance.png"):
+            assert (tmp_path / f"out{k}" / name).stat().st_size > 1000
+
+
+def test_sense_on_a_flight_log_equals_online(runs, tmp_path: Path) -> None:
+    r = runs[1]
+    path = tmp_path / "log.parquet"
+    columns = [*SENSOR_COLUMNS, "z_m"]
+    with LogWriter(path, columns) as log:
+        for row in r.rows:
+            log.append(np.append(row, 0.05))
+    result = sense(path, tmp_path / "out")
+    assert [event_json(e) for e in result.events] == [event_json(e) for e in r.events]
+
+
+def test_sense_on_a_non_uniform_recording(runs, tmp_path: Path) -> None:
+    r = runs[0]
+    keep = np.ones(len(r.rows), dtype=bool)
+    keep[3::5] = False  # every fifth sample lost: 0.5 and 1 ms intervals
+    result = sense(write_csv(tmp_path / "nu.csv", r.rows, keep), tmp_path / "out")
+    online = r.events
+    assert [e.direction for e in result.events] == [e.direction for e in online]
+    assert abs(result.events[0].t_s - online[0].t_s) < 0.005
+
+
+def test_sense_command(runs, tmp_path: Path, capsys) -> None:
+    path = write_csv(tmp_path / "run.csv", runs[2].rows)
+    out = tmp_path / "out"
+    assert main(["sense", str(path), "--out", str(out)]) == 0
+    assert "collision" in capsys.readouterr().out
+    events = json.loads((out / "events.json").read_text())
+    assert events[0]["kind"] == "collision" and events[0]["direction"] == "back"
+    assert set(events[0]) >= {"t", "kind", "direction"}
+    bad = tmp_path / "bad.json"
+    bad.write_text("{}")
+    assert main(["sense", str(path), "--out", str(out), "--wall-bounds", str(bad)]) == 2
