@@ -19,10 +19,11 @@ from pathlib import Path
 import numpy as np
 
 import flapnav
-from flapnav.flight.calibration import GroundCalibration
+from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.config import FlightParams
 from flapnav.flight.mission import Mission, MissionPlan, Phase
 from flapnav.flight.perception import Perception
+from flapnav.flight.reference import FlightReference
 from flapnav.flight.software import FLIGHT_COLUMNS, FlightSoftware
 from flapnav.frames import MotorCommand
 from flapnav.logs import LogWriter, write_json_atomic
@@ -109,13 +110,17 @@ def fly(
     world.write_copy(out_dir / "world.toml")
     plan = mission_plan(world, options)
     mission = Mission(plan)
-    calibration = GroundCalibration.default() if options.sense else None
-    perception = Perception(calibration) if options.sense else None
-    software = FlightSoftware(flight_params, mission, perception, calibration)
+    perception = reference = None
+    if options.sense:
+        ground, bounds = GroundCalibration.default(), WallBounds.default()
+        perception = Perception(ground, bounds)
+        reference = FlightReference(ground, bounds)
+    software = FlightSoftware(flight_params, mission, perception, reference)
     time_limit = options.time_limit_s or (
         (options.hover_s + 10.0) if options.hover_s is not None else world.mission.time_limit_s
     )
     status = Status.TIME_LIMIT
+    failure: Exception | None = None
     row = np.zeros(len(LOG_COLUMNS))
     n_plant = len(ROW_COLUMNS)
     wall_start = time.perf_counter()
@@ -143,6 +148,9 @@ def fly(
                 break
     except KeyboardInterrupt:
         status = Status.INTERRUPTED
+    except Exception as error:  # a bug must not cost the run folder: record it, then raise
+        status = Status.INTERRUPTED
+        failure = error
     finally:
         plant.close()
         table = log.to_table()
@@ -167,6 +175,8 @@ def fly(
             "sense": options.sense,
         }
     )
+    if failure is not None:
+        metrics["error"] = f"{type(failure).__name__}: {failure}"
     flight_map = build_map(mission, software)
     metrics.update(map_metrics(flight_map, world))
     write_json_atomic(out_dir / "metrics.json", metrics)
@@ -175,6 +185,8 @@ def fly(
         from flapnav.experiments.figures import flight_figures
 
         flight_figures(columns, world, plan, out_dir, flight_map)
+    if failure is not None:
+        raise failure
     return FlightResult(status, metrics, out_dir, columns)
 
 

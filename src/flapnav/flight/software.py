@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from flapnav.flight.calibration import GroundCalibration
 from flapnav.flight.config import FlightParams
 from flapnav.flight.control import AdaptiveRobustController
 from flapnav.flight.estimator import Estimator
@@ -21,7 +20,7 @@ from flapnav.flight.mission import Mission, Phase
 from flapnav.flight.navigation import Obstacle
 from flapnav.flight.perception import Perception
 from flapnav.flight.waveform import WingKinematics, wing_voltages
-from flapnav.flight.wingbeat import Wing
+from flapnav.flight.reference import FlightReference
 from flapnav.frames import MotorCommand, SensorFrame
 
 FLIGHT_COLUMNS = (
@@ -66,15 +65,12 @@ class FlightSoftware:
         params: FlightParams,
         mission: Mission,
         perception: Perception | None = None,
-        ground_calibration: GroundCalibration | None = None,
+        flight_reference: FlightReference | None = None,
     ) -> None:
         self.params = params
         self.mission = mission
         self.perception = perception
-        self.ground_calibration = ground_calibration
-        # in-flight reference: measured far-field current over the stand's, per wing
-        self.current_scale = np.ones(2)
-        self._reference_sums = np.zeros(4)
+        self.flight_reference = flight_reference
         self.events: list[Event] = []
         self.obstacles: list[Obstacle] = []
         self._last_estimate = None
@@ -129,40 +125,25 @@ class FlightSoftware:
         )
         return MotorCommand(left, right)
 
-    def _reference_far_field(self, frame: SensorFrame) -> None:
-        """Out of ground effect (the mission's REFERENCE hold), compare the currents with the
-        stand's far-field table at the commanded amplitudes: the ratio corrects the table for
-        flight (body motion, controller activity) from then on."""
-        mission, cal = self.mission, self.ground_calibration
-        if mission.phase != Phase.REFERENCE or cal is None:
-            return
-        settle = mission.plan.terrain.settle_s
-        if frame.t_s - mission.phase_start_s < settle:
-            return
-        k = self.kinematics
-        far = max(cal.clearances_chords)
-        sums = self._reference_sums
-        sums[0] += frame.current_left_a
-        sums[1] += frame.current_right_a
-        sums[2] += cal.current_at_a(Wing.LEFT, k.amplitude_v + k.differential_v, far)
-        sums[3] += cal.current_at_a(Wing.RIGHT, k.amplitude_v - k.differential_v, far)
-        self.current_scale = sums[0:2] / sums[2:4]
-
     def _perceive(self, frame: SensorFrame) -> None:
-        """Feed perception; hand its wingbeat reports and events to the mission."""
-        self._reference_far_field(frame)
-        scale = self.current_scale
-        events = self.perception.update(
-            frame.t_s,
-            frame.voltage_left_v,
-            frame.voltage_right_v,
-            frame.current_left_a / scale[0],
-            frame.current_right_a / scale[1],
-        )
-        estimate = self.perception.ground.estimate
-        if estimate is not self._last_estimate:
-            self._last_estimate = estimate
-            self.mission.on_wingbeat(estimate)
+        """Feed perception; hand its wingbeat reports and events to the mission.
+
+        Wingbeats of the mission's REFERENCE hold calibrate the in-flight reference; before
+        it, nothing is sensed; after it, every wingbeat is corrected by it first."""
+        stats = self.perception.tracker.update_frame(frame)
+        if stats is None:
+            return
+        phase = self.mission.phase
+        if phase == Phase.REFERENCE:
+            settled = frame.t_s - self.mission.phase_start_s >= self.mission.plan.terrain.settle_s
+            if settled:
+                self.flight_reference.add(stats)
+            return
+        if self.flight_reference.wingbeats == 0:
+            return
+        events = self.perception.update_wingbeat(self.flight_reference.correct(stats))
+        self._last_estimate = self.perception.ground.estimate
+        self.mission.on_wingbeat(self._last_estimate)
         for event in events:
             self.events.append(event)
             if isinstance(event, CollisionEvent):
