@@ -19,8 +19,8 @@ from flapnav.flight.filters import wingbeat_rejection
 from flapnav.flight.mission import Mission, Phase
 from flapnav.flight.navigation import Obstacle
 from flapnav.flight.perception import Perception
-from flapnav.flight.waveform import WingKinematics, wing_voltages
 from flapnav.flight.reference import FlightReference
+from flapnav.flight.waveform import WingKinematics, wing_voltages
 from flapnav.frames import MotorCommand, SensorFrame
 
 FLIGHT_COLUMNS = (
