@@ -59,6 +59,7 @@ class MissionPlan:
     land: bool = True
     climb_speed_m_s: float = 0.05
     goal_tolerance_m: float = 0.03
+    max_lead_m: float = 0.05  # how far the route reference may run ahead of the robot
     sense_ground: bool = False
     avoid_walls: bool = False
     terrain: TerrainParams = field(default_factory=TerrainParams)
@@ -195,7 +196,11 @@ class Mission:
         if avoider.retreating(t_s) and avoider.retreat_target() is not None:
             return self._reference(avoider.retreat_target(), z)
         total = self._cumulative[-1]
-        self.progress_m = min(total, self.progress_m + plan.cruise_speed_m_s * dt)
+        # the carrot leads the robot by at most max_lead_m: a robot held back (by a wall, a
+        # gust) is not dragged toward a reference running away from it
+        lead_limit = self.along_track_m(position_m[:2]) + plan.max_lead_m
+        self.progress_m = min(total, self.progress_m + plan.cruise_speed_m_s * dt, lead_limit)
+        self.progress_m = max(self.progress_m, 0.0)
         avoider.update_offset(dt, self.progress_m)
         point, direction = self._point(self.progress_m)
         left = np.array([-direction[1], direction[0]])
@@ -234,6 +239,18 @@ class Mission:
 
     def route_distance_m(self) -> float:
         return float(self._cumulative[-1])
+
+    def along_track_m(self, xy: np.ndarray) -> float:
+        """Distance along the route of the route point nearest to ``xy``."""
+        best, along = math.inf, 0.0
+        for k, (a, b) in enumerate(itertools.pairwise(self._route)):
+            seg = b - a
+            length2 = float(seg @ seg)
+            t = 0.0 if length2 == 0 else min(1.0, max(0.0, float((xy - a) @ seg) / length2))
+            distance = float(np.linalg.norm(xy - (a + t * seg)))
+            if distance < best:
+                best, along = distance, self._cumulative[k] + t * math.sqrt(length2)
+        return along
 
     @staticmethod
     def cross_track_m(route: np.ndarray, xy: np.ndarray) -> float:
