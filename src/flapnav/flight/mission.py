@@ -152,9 +152,10 @@ class Mission:
                 )
             else:
                 top = self._cruise_z()
-            z = self._z_start + min(top - self._z_start, plan.climb_speed_m_s * tau)
-            vz = plan.climb_speed_m_s if z < top else 0.0
-            if z >= top and tau > 0.5:
+            climbed = plan.climb_speed_m_s * tau >= top - self._z_start
+            z = top if climbed else self._z_start + plan.climb_speed_m_s * tau
+            vz = 0.0 if climbed else plan.climb_speed_m_s
+            if climbed and tau > 0.5:
                 self.terrain.reset_reference(top)
                 self._enter(Phase.REFERENCE if plan.sense_ground else Phase.HOVER, t_s)
             return self._reference(self._hold_xy, z, vz=vz)

@@ -1,0 +1,177 @@
+"""Navigation behaviours in isolation: the terrain follower's ground belief, the wall
+avoider's manoeuvre, the mission's ground search and route progress, maps and scoring."""
+
+import numpy as np
+import pytest
+
+from flapnav.experiments.mapping import merge_maps, obstacle_contours
+from flapnav.experiments.scoring import obstacle_errors_m, terrain_errors_m
+from flapnav.flight.events import ClearanceEstimate, ClearanceState, CollisionEvent, Direction
+from flapnav.flight.mission import Mission, MissionPlan, Phase
+from flapnav.flight.navigation import TerrainFollower, TerrainParams, WallAvoider
+from flapnav.flight.wingbeat import HalfStroke
+from flapnav.world import parse_world
+
+CHORD = 0.0212
+
+
+def estimate(clearance_chords, state=ClearanceState.IN_BAND, uncertainty=0.05, alternative=None):
+    return ClearanceEstimate(
+        t_s=1.0,
+        state=state,
+        clearance_chords=clearance_chords,
+        clearance_m=None if clearance_chords is None else clearance_chords * CHORD,
+        alternative_chords=alternative,
+        uncertainty_chords=uncertainty,
+        minimum_chords=2.3,
+        ceiling_chords=4.1,
+        relative_current=1.0,
+        left_chords=clearance_chords,
+        right_chords=clearance_chords,
+    )
+
+
+def test_terrain_belief_converges_to_the_sensed_ground_and_maps_it():
+    follower = TerrainFollower(TerrainParams(), CHORD)
+    stroke_plane_z = 0.10
+    for _ in range(40):  # ground 3 c̄ below the stroke plane: at 0.10 − 0.0636 m
+        follower.on_wingbeat(estimate(3.0), stroke_plane_z, np.array([0.2, 0.1]))
+    assert follower.confirmed
+    assert follower.ground_z == pytest.approx(0.10 - 3.0 * CHORD, abs=1e-6)
+    assert len(follower.samples) == 40
+    assert follower.samples[-1].x_m == 0.2 and follower.samples[-1].z_m == pytest.approx(0.0364)
+
+
+def test_uncertain_or_ambiguous_readings_do_not_move_the_belief_toward_them():
+    follower = TerrainFollower(TerrainParams(), CHORD)
+    for _ in range(10):
+        follower.on_wingbeat(estimate(3.3), 0.1, np.zeros(2))
+    before = follower.ground_z
+    follower.on_wingbeat(estimate(2.5, uncertainty=2.0), 0.1, np.zeros(2))
+    assert follower.ground_z == before
+    # closer than the drag minimum: the belief is pushed up (the ground is nearer)
+    follower.on_wingbeat(estimate(2.3, ClearanceState.TOO_LOW, alternative=1.8), 0.1, np.zeros(2))
+    assert follower.ground_z > before
+    # no ground effect at all: the ground is at least the ceiling below
+    follower = TerrainFollower(TerrainParams(), CHORD)
+    follower.on_wingbeat(estimate(3.3), 0.1, np.zeros(2))
+    follower.on_wingbeat(estimate(None, ClearanceState.TOO_HIGH), 0.1, np.zeros(2))
+    assert 0.1 - follower.ground_z > 3.3 * CHORD
+
+
+def test_reference_altitude_is_slew_limited():
+    follower = TerrainFollower(TerrainParams(slew_m_s=0.04), CHORD)
+    follower.reset_reference(0.05)
+    z = [follower.reference_z(0.002, 0.15) for _ in range(500)]
+    assert np.diff(z).max() <= 0.04 * 0.002 + 1e-12
+    assert z[-1] == pytest.approx(0.09)
+
+
+def strike(direction, t=5.0):
+    return CollisionEvent(t, direction, 1.5, HalfStroke.FORWARD, 10)
+
+
+def test_head_on_strike_retreats_and_shifts_then_rejoins_past_the_wall():
+    avoider = WallAvoider()
+    travel = np.array([1.0, 0.0])
+    obstacle = avoider.on_collision(
+        strike(Direction.FRONT), np.array([-0.08, 0.0, 0.05]), travel, 0.27
+    )
+    assert obstacle.x_m == pytest.approx(-0.08 + 0.065) and obstacle.direction is Direction.FRONT
+    assert avoider.retreating(5.5) and not avoider.retreating(6.1)
+    np.testing.assert_allclose(avoider.retreat_target(), [-0.12, 0.0])
+    assert avoider.offset_m == pytest.approx(0.08)  # shifted to one side
+    # struck head-on again shortly: one episode; later, again: shift further the same way
+    avoider.on_collision(strike(Direction.FRONT, 5.3), np.array([-0.08, 0.08, 0.05]), travel, 0.27)
+    assert avoider.offset_m == pytest.approx(0.08)
+    avoider.on_collision(strike(Direction.FRONT, 8.0), np.array([-0.08, 0.08, 0.05]), travel, 0.27)
+    assert avoider.offset_m == pytest.approx(0.16)
+    avoider.update_offset(1.0, 0.30)  # not yet past the strike point: keep the offset
+    assert avoider.offset_m == pytest.approx(0.16)
+    for _ in range(20):
+        avoider.update_offset(1.0, 0.60)
+    assert avoider.offset_m == 0.0
+
+
+@pytest.mark.parametrize(
+    ("direction", "sign"), [(Direction.FRONT_LEFT, -1), (Direction.BACK_RIGHT, 1)]
+)
+def test_side_strike_shifts_away_from_the_struck_side(direction, sign):
+    avoider = WallAvoider()
+    avoider.on_collision(strike(direction), np.zeros(3), np.array([1.0, 0.0]), 0.0)
+    assert np.sign(avoider.offset_m) == sign
+
+
+def plan(**kw):
+    base = dict(
+        route_m=((0.0, 0.0), (0.3, 0.0)),
+        cruise_speed_m_s=0.1,
+        clearance_m=3.3 * CHORD,
+        rest_stroke_plane_m=0.0405,
+        stroke_plane_offset_m=0.019,
+        chord_m=CHORD,
+    )
+    base.update(kw)
+    return MissionPlan(**base)
+
+
+def test_ground_search_climbs_out_of_ground_effect_then_descends_until_confirmed():
+    mission = Mission(plan(sense_ground=True))
+    z0 = 0.0215
+    t, z = 0.0, z0
+    phases = []
+    for _ in range(4000):
+        ref = mission.update(t, np.array([0.0, 0.0, z]))
+        z = ref.position_m[2]
+        phases.append(mission.phase)
+        t += 0.002
+        if mission.phase == Phase.GROUND_SEARCH and z < 0.06:
+            clearance = (z + 0.019) / CHORD
+            for _ in range(6):
+                mission.on_wingbeat(estimate(clearance))
+    assert Phase.REFERENCE in phases and Phase.GROUND_SEARCH in phases
+    assert phases.index(Phase.REFERENCE) < phases.index(Phase.GROUND_SEARCH)
+    assert mission.phase in (Phase.HOVER, Phase.ROUTE)
+    assert mission.terrain.confirmed
+
+
+def test_route_reference_never_runs_far_ahead_of_a_held_back_robot():
+    mission = Mission(plan(hover_s=0.0))
+    t = 0.0
+    position = np.array([0.0, 0.0, 0.0215])
+    for _ in range(3000):
+        ref = mission.update(t, position)
+        if mission.phase != Phase.ROUTE:
+            position = ref.position_m.copy()
+        t += 0.002
+    assert mission.phase == Phase.ROUTE
+    assert mission.progress_m <= mission.along_track_m(position[:2]) + mission.plan.max_lead_m
+
+
+WORLD = parse_world(
+    'name = "w"\n[[box]]\ncenter = [0.0, 0.0, 0.15]\nsize = [0.02, 0.3, 0.3]\n'
+    "[[box]]\ncenter = [0.5, 0.0, 0.01]\nsize = [0.2, 0.3, 0.02]\n"
+    "[mission]\nstart = [-0.3, 0.0]\ngoal = [0.3, 0.0]\n",
+    "w.toml",
+)
+
+
+def test_scoring_against_the_true_geometry():
+    terrain = [[0.5, 0.0, 0.021], [-0.2, 0.0, -0.003]]
+    np.testing.assert_allclose(terrain_errors_m(terrain, WORLD), [0.001, -0.003], atol=1e-9)
+    obstacles = [{"x": -0.03, "y": 0.0, "z": 0.05}, {"x": 0.0, "y": 0.2, "z": 0.05}]
+    np.testing.assert_allclose(obstacle_errors_m(obstacles, WORLD), [0.02, 0.05], atol=1e-9)
+
+
+def test_strike_points_outline_the_wall_and_maps_merge():
+    points = [{"x": -0.02, "y": y, "z": 0.05} for y in np.linspace(-0.14, 0.14, 8)]
+    contours = obstacle_contours([*points, {"x": 0.5, "y": 0.5, "z": 0.05}])
+    assert len(contours) == 1 and len(contours[0]) == 8
+    assert np.ptp(contours[0][:, 1]) == pytest.approx(0.28)
+    merged = merge_maps(
+        [
+            {"terrain": [[0, 0, 0]], "obstacles": points[:2]},
+            {"terrain": [[1, 0, 0]], "obstacles": []},
+        ]
+    )
+    assert merged["flights"] == 2 and len(merged["terrain"]) == 2 and len(merged["obstacles"]) == 2
