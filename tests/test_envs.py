@@ -149,3 +149,21 @@ def test_corridor_target_follows_the_route() -> None:
         assert env.time_limit_s > env.hold_s + 1.2 / speed
     finally:
         env.close()
+
+
+def test_rgb_array_rendering() -> None:
+    from flapnav.experiments.video import RenderUnavailableError, gl_backend
+
+    try:
+        gl_backend()
+    except RenderUnavailableError as err:
+        pytest.skip(f"no headless OpenGL backend: {err}")
+    env = HoverEnv(render_mode="rgb_array", render_width=64, render_height=48)
+    try:
+        assert env.render() is None  # nothing to draw before reset
+        env.reset(seed=0)
+        frame = env.render()
+        assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8
+        assert frame.std() > 5.0
+    finally:
+        env.close()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,13 @@ import pytest
 
 from flapnav.config import ConfigError
 from flapnav.experiments.executor import task_seeds
-from flapnav.experiments.sweep import TrialSpec, complete_metrics, run_trial, sweep
+from flapnav.experiments.sweep import (
+    RayUnavailableError,
+    TrialSpec,
+    complete_metrics,
+    run_trial,
+    sweep,
+)
 from flapnav.logs import read_log
 
 SHORT = {"hover_s": 1.0, "time_limit_s": 1.0, "sense": False, "figures": False}
@@ -139,3 +146,11 @@ def test_local_and_ray_backends_fly_the_same_trials(tmp_path: Path, ray_cluster)
         assert log_a.keys() == log_b.keys()
         for name in log_a:
             np.testing.assert_array_equal(log_a[name], log_b[name], err_msg=name)
+
+
+def test_ray_backend_without_ray_says_how_to_install_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` now fails
+    with pytest.raises(RayUnavailableError, match=r"flapnav\[ray\]"):
+        sweep("hover", 1, backend="ray", out_dir=tmp_path, progress=False, **SHORT)

@@ -8,7 +8,7 @@ only when one is made).
 """
 
 from importlib.metadata import version as _version
-from typing import Any
+from typing import Any as _Any
 
 __version__ = _version("flapnav")
 
@@ -21,7 +21,7 @@ GYM_ENVS = {
 }
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> _Any:
     if name in _API:
         from flapnav import api
 

@@ -73,9 +73,31 @@ class ControlState:
 
 
 # packed parameters of the compiled control law
-(P_G, P_KU, P_I, P_KW, P_KP, P_KV, P_AMAX, P_TILT, P_KS, P_KLZ, P_HZ, P_EZ, P_GZ, P_THMIN,
- P_THMAX, P_KATT, P_KLW, P_HW, P_EW, P_GW, P_TRIM, P_DT, P_V0) = (
-    0, 1, 2, 5, 8, 11, 14, 15, 16, 17, 18, 19, 20, 23, 26, 29, 32, 35, 38, 41, 44, 47, 48)
+(
+    P_G,
+    P_KU,
+    P_I,
+    P_KW,
+    P_KP,
+    P_KV,
+    P_AMAX,
+    P_TILT,
+    P_KS,
+    P_KLZ,
+    P_HZ,
+    P_EZ,
+    P_GZ,
+    P_THMIN,
+    P_THMAX,
+    P_KATT,
+    P_KLW,
+    P_HW,
+    P_EW,
+    P_GW,
+    P_TRIM,
+    P_DT,
+    P_V0,
+) = (0, 1, 2, 5, 8, 11, 14, 15, 16, 17, 18, 19, 20, 23, 26, 29, 32, 35, 38, 41, 44, 47, 48)
 P_SIZE = 49
 # controller memory
 M_THETA, M_TRIM, M_WPREV, M_WDOT, M_HAS_PREV, M_SZ, M_SW = 0, 3, 6, 9, 12, 13, 14
