@@ -50,7 +50,7 @@ class AttitudeGains:
     # The wings answer a change of kinematics only over a few wingbeats (a resonant
     # actuator), so the rate loop stays near 4 Hz and the attitude loop near 1.3 Hz.
     k_attitude_per_s: Vec3 = (8.0, 8.0, 4.0)  # ω_eq = −k·e_R
-    k_linear_n_m_s: Vec3 = (1.5e-4, 1.3e-4, 0.75e-4)
+    k_linear_n_m_s: Vec3 = (2.2e-4, 1.3e-4, 0.75e-4)
     h_bound_n_m: Vec3 = (6e-4, 6e-4, 4e-4)
     epsilon_n_m_s: Vec3 = (0.1, 0.1, 0.1)
     gamma: Vec3 = (1e-3, 1e-3, 5e-4)  # trim adaptation rates
