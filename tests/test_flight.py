@@ -169,3 +169,17 @@ def test_same_seed_same_flight(tmp_path):
     )
     np.testing.assert_array_equal(a.log["x_m"], b.log["x_m"])
     np.testing.assert_array_equal(a.log["current_left_a"], b.log["current_left_a"])
+
+
+def test_sensing_hover_finds_the_ground_from_the_currents(tmp_path):
+    """Ground search and terrain following from wing loading alone, flat floor: the map's
+    sensed ground matches the true floor, and no collision is raised without an obstacle."""
+    result = fly(load_world("hover"), tmp_path, FlightOptions(seed=0, hover_s=4.0, sense=True))
+    assert result.status == Status.REACHED_GOAL
+    metrics = result.metrics
+    assert metrics["terrain_samples"] > 100
+    assert metrics["terrain_rmse_m"] < 0.005
+    assert metrics["collisions_detected"] == 0
+    flight_map = json.loads((tmp_path / "map.json").read_text())
+    assert flight_map["frame"] == "world" and flight_map["obstacles"] == []
+    assert len(flight_map["terrain"]) == metrics["terrain_samples"]
