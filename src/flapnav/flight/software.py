@@ -136,8 +136,9 @@ class FlightSoftware:
         phase = self.mission.phase
         if phase == Phase.REFERENCE:
             settled = frame.t_s - self.mission.phase_start_s >= self.mission.plan.terrain.settle_s
-            if settled:
-                self.flight_reference.add(stats)
+            if settled:  # referenced as the detectors will see it: bias-corrected
+                bias = self.perception.bias_response
+                self.flight_reference.add(stats if bias is None else bias.correct(stats))
             return
         if self.flight_reference.wingbeats == 0:
             return
