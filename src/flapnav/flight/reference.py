@@ -6,10 +6,10 @@ the body rocks with every stroke, which changes the wing loading — little in t
 noticeably more than on the stand, as much as a strike would. So before it senses anything,
 the robot hovers once out of ground effect and away from walls (the mission's REFERENCE
 hold) and measures, per wing, its cycle-mean current against the stand's far-field value at
-the same drive amplitude (what the ground detector compares with), and each half-stroke's
-mean against the stand's free half-stroke current (what the strike detector compares
-with). From then on every wingbeat's statistics are rescaled by these ratios before the
-detectors see them: the stand's thresholds then apply to the flying robot.
+the same drive amplitude, and each half-stroke's mean against the stand's free half-stroke
+current scaled to far field — both on bias-corrected statistics, as the detectors see them.
+From then on every wingbeat's statistics are rescaled by these ratios before the detectors
+see them: the stand's thresholds then apply to the flying robot.
 """
 
 from __future__ import annotations
@@ -20,6 +20,8 @@ import numpy as np
 
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
+
+FIT_CLEARANCE_CHORDS = 3.3  # where the wall calibration's free currents were measured
 
 
 class FlightReference:
@@ -43,9 +45,12 @@ class FlightReference:
             s = stats.wing(wing)
             far = self.ground.current_at_a(wing, s.amplitude_v, self._far)
             self._sums[w] += (s.mean_current_a, far)
+            # the wall calibration's free half-stroke currents were measured at 3.3 c̄:
+            # scaled to far field like the cycle mean
+            at_fit = self.ground.current_at_a(wing, s.amplitude_v, FIT_CLEARANCE_CHORDS)
             for h, half in enumerate(HalfStroke):
                 free = self.bounds.half(wing, half).free_at_a(s.amplitude_v)
-                self._half_sums[w, h] += (s.half(half).mean_current_a, free)
+                self._half_sums[w, h] += (s.half(half).mean_current_a, free * far / at_fit)
         self.wingbeats += 1
         self.cycle_scale = self._sums[:, 0] / self._sums[:, 1]
         self.half_scale = self._half_sums[:, :, 0] / self._half_sums[:, :, 1]
