@@ -96,8 +96,10 @@ class FlightSoftware:
         if frame.gyro_rad_s is not None:
             est.on_imu(frame.t_s, frame.gyro_rad_s, frame.accel_m_s2)
             self.omega_body = self._gyro_filter.step(frame.gyro_rad_s - est.x[10:13])
+            self._log_estimate(frame.t_s)
         if frame.mocap_position_m is not None:
             est.on_mocap(frame.t_s, frame.mocap_position_m, frame.mocap_quat_wxyz)
+            self._log_estimate(frame.t_s)
         self.row[_EVENTS] = 0.0
         if self.perception is not None and self._calibrated:
             self._perceive(frame)
@@ -115,8 +117,8 @@ class FlightSoftware:
                 self.kinematics = self.controller.update(
                     self.reference, x[0:3], x[3:6], x[6:10], self.omega_body
                 )
+            self._log_decision()
         self._tick += 1
-        self._log(frame.t_s)
         left, right = wing_voltages(
             frame.t_s + self.tick_dt_s,
             self.params.model.flap_frequency_hz,
@@ -145,6 +147,7 @@ class FlightSoftware:
         events = self.perception.update_wingbeat(self.flight_reference.correct(stats))
         self._last_estimate = self.perception.ground.estimate
         self.mission.on_wingbeat(self._last_estimate)
+        self._log_perception()
         for event in events:
             self.events.append(event)
             if isinstance(event, CollisionEvent):
@@ -170,21 +173,26 @@ class FlightSoftware:
             self.estimator.calibrate_at_rest(gyro, accel)
             self._calibrated = True
 
-    def _log(self, t_s: float) -> None:
-        row, x = self.row, self.estimator.x
+    # the log row is updated only where its inputs change (estimate at the IMU/mocap rate,
+    # decisions at the control rate, perception per wingbeat): the row is copied every tick
+    def _log_estimate(self, t_s: float) -> None:
         if self.estimator.ready:
-            row[0:6] = x[0:6]
-            row[6] = self.estimator.position_std_m(t_s)
+            self.row[0:6] = self.estimator.x[0:6]
+            self.row[6] = self.estimator.position_std_m(t_s)
+
+    def _log_decision(self) -> None:
+        row = self.row
         if self.reference is not None:
             row[7:10] = self.reference.position_m
         k = self.kinematics
         row[10], row[11], row[12], row[13] = k.amplitude_v, k.differential_v, k.bias_v, k.split
         row[14] = float(self.mission.phase)
         row[15:21] = self.controller.memory[0:6]  # adapted (m, V_0, d) and trims
-        mission = self.mission
-        row[_COL["believed_ground_z_m"]] = mission.ground_z()
+        row[_COL["believed_ground_z_m"]] = self.mission.ground_z()
+        row[_COL["route_offset_m"]] = self.mission.avoider.offset_m
+
+    def _log_perception(self) -> None:
         estimate = self._last_estimate
-        row[_COL["clearance_estimate_m"]] = (
+        self.row[_COL["clearance_estimate_m"]] = (
             np.nan if estimate is None or estimate.clearance_m is None else estimate.clearance_m
         )
-        row[_COL["route_offset_m"]] = mission.avoider.offset_m
