@@ -145,8 +145,12 @@ class FlightSoftware:
         if self.flight_reference.wingbeats == 0:
             return
         events = self.perception.update_wingbeat(self.flight_reference.correct(stats))
-        self._last_estimate = self.perception.ground.estimate
-        self.mission.on_wingbeat(self._last_estimate)
+        estimate = self.perception.ground.estimate
+        # the detector keeps its last estimate through wingbeats it could not read (strike-
+        # like, out of range): only a fresh one is news for the terrain follower
+        fresh = estimate if estimate is not self._last_estimate else None
+        self._last_estimate = estimate
+        self.mission.on_wingbeat(fresh)
         self._log_perception()
         for event in events:
             self.events.append(event)
