@@ -1,0 +1,29 @@
+"""Built-in scenarios flown end to end with wing-loading sensing (the ones that work today)."""
+
+import json
+
+import numpy as np
+
+from flapnav.experiments.flight import FlightOptions, Status, fly
+from flapnav.world import load_world, surface_height_below
+
+
+def test_terrain_ramp_is_followed_and_mapped_within_a_centimetre(tmp_path):
+    world = load_world("terrain")
+    result = fly(world, tmp_path, FlightOptions(seed=0, sense=True))
+    assert result.status == Status.REACHED_GOAL
+    assert result.metrics["terrain_rmse_m"] < 0.01
+    assert result.metrics["collisions_true"] == 0
+    terrain = np.array(json.loads((tmp_path / "map.json").read_text())["terrain"])
+    # the map climbs the ramp: samples above the plateau's height exist, and they are right
+    high = terrain[terrain[:, 2] > 0.05]
+    assert len(high) > 20
+    errors = [z - surface_height_below(world, x, y) for x, y, z in high]
+    assert np.abs(errors).max() < 0.02
+
+
+def test_gust_scenario_senses_ground_and_raises_no_collision(tmp_path):
+    result = fly(load_world("gust"), tmp_path, FlightOptions(seed=0, sense=True))
+    assert result.status == Status.REACHED_GOAL
+    assert result.metrics["collisions_detected"] == 0
+    assert result.metrics["terrain_rmse_m"] < 0.01
