@@ -121,8 +121,8 @@ def run_bench(
     params: RobotParams | None = None,
     seed: int = 0,
 ) -> BenchResult:
-    flight_params = params or RobotParams()
-    params = replace(flight_params, terms=replace(flight_params.terms, gravity=False))
+    flying = params or RobotParams()  # the closed loop flies with gravity
+    params = replace(flying, terms=replace(flying.terms, gravity=False))
     world = load_world(world_name)
     xml = build_mjcf(params, world)
     nstep = params.sim.steps_per_tick
@@ -133,11 +133,11 @@ def run_bench(
     bare, plant, closed = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         _plant(world, params, volts[:200], Path(tmp), seed)  # warm-up: compile and caches
-        _closed_loop(world, flight_params, 0.5, Path(tmp), seed)
+        _closed_loop(world, flying, 0.5, Path(tmp), seed)
         for _ in range(repeats):
             bare.append(_bare(xml, volts, nstep))
             plant.append(_plant(world, params, volts, Path(tmp), seed))
-            closed.append(_closed_loop(world, flight_params, simulated_s, Path(tmp), seed))
+            closed.append(_closed_loop(world, flying, simulated_s, Path(tmp), seed))
     return BenchResult(
         world_name,
         simulated_s,
