@@ -321,11 +321,9 @@ class FlapnavEnv(gym.Env[np.ndarray, np.ndarray]):
     def _sense(self, frame: SensorFrame) -> None:
         """What the flight software does with a frame: estimator, gyro filter, currents."""
         est = self.estimator
-        if frame.gyro_rad_s is not None:
-            est.on_imu(frame.t_s, frame.gyro_rad_s, frame.accel_m_s2)
+        imu, _ = est.on_frame(frame)
+        if imu:
             self._omega_body = self._gyro_filter.step(frame.gyro_rad_s - est.x[10:13])
-        if frame.mocap_position_m is not None:
-            est.on_mocap(frame.t_s, frame.mocap_position_m, frame.mocap_quat_wxyz)
         self._currents[self._current_head] = (frame.current_left_a, frame.current_right_a)
         self._current_head = (self._current_head + 1) % self._wingbeat_ticks
         self._last_t_s = frame.t_s

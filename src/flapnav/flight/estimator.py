@@ -201,6 +201,17 @@ class Estimator:
             mocap_correct(self.x, self.history, measured, position, quat, self.gains)
         self.x[X_T_MOCAP] = t_s
 
+    def on_frame(self, frame) -> tuple[bool, bool]:
+        """Take a SensorFrame's IMU and motion-capture samples, if it has them; returns
+        (had an IMU sample, had a mocap sample)."""
+        imu = frame.gyro_rad_s is not None
+        mocap = frame.mocap_position_m is not None
+        if imu:
+            self.on_imu(frame.t_s, frame.gyro_rad_s, frame.accel_m_s2)
+        if mocap:
+            self.on_mocap(frame.t_s, frame.mocap_position_m, frame.mocap_quat_wxyz)
+        return imu, mocap
+
     def calibrate_at_rest(self, gyro_mean: np.ndarray, accel_mean: np.ndarray) -> None:
         """Initial IMU biases from averages taken while the robot stands still: the gyro
         should read zero, the accelerometer gravity in the body frame (attitude from mocap)."""

@@ -93,12 +93,10 @@ class FlightSoftware:
 
     def step(self, frame: SensorFrame) -> MotorCommand:
         est = self.estimator
-        if frame.gyro_rad_s is not None:
-            est.on_imu(frame.t_s, frame.gyro_rad_s, frame.accel_m_s2)
+        imu, mocap = est.on_frame(frame)
+        if imu:
             self.omega_body = self._gyro_filter.step(frame.gyro_rad_s - est.x[10:13])
-            self._log_estimate(frame.t_s)
-        if frame.mocap_position_m is not None:
-            est.on_mocap(frame.t_s, frame.mocap_position_m, frame.mocap_quat_wxyz)
+        if imu or mocap:
             self._log_estimate(frame.t_s)
         self.row[_EVENTS] = 0.0
         if self.perception is not None and self._calibrated:
