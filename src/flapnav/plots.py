@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 
 import matplotlib
@@ -14,7 +14,8 @@ import numpy as np
 DPI = 120
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
+    """Lay out, write at the project's DPI, close; return the path."""
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
@@ -48,26 +49,4 @@ def stand_wingbeat(trace: Mapping[str, np.ndarray], title: str, path: Path) -> P
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="upper right")
     axes[0].set_title(title)
-    return _save(fig, path)
-
-
-def xy_lines(
-    x: Sequence[float],
-    series: Mapping[str, Sequence[float]],
-    *,
-    xlabel: str,
-    ylabel: str,
-    title: str,
-    path: Path,
-    markers: bool = True,
-) -> Path:
-    """Several named curves against one x axis."""
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for label, y in series.items():
-        ax.plot(x, y, "o-" if markers else "-", ms=3, label=label)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from flapnav.flight.mission import MissionPlan
-from flapnav.plots import DPI
+from flapnav.plots import save_figure
 from flapnav.world import Box, World
 
 
@@ -109,7 +109,7 @@ def flight_figures(
     top.legend(fontsize=8)
     for ax in (top, side):
         ax.grid(alpha=0.3)
-    paths.append(_save(fig, out / "trajectory.png"))
+    paths.append(save_figure(fig, out / "trajectory.png"))
     paths.append(altitude_figure(log, world, out / "altitude.png"))
 
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
@@ -124,7 +124,7 @@ def flight_figures(
     axes[1].legend(fontsize=8)
     for ax in axes:
         ax.grid(alpha=0.3)
-    paths.append(_save(fig, out / "attitude.png"))
+    paths.append(save_figure(fig, out / "attitude.png"))
 
     fig, ax = plt.subplots(figsize=(9, 4))
     for side_name, colour in (("left", "tab:blue"), ("right", "tab:red")):
@@ -149,7 +149,7 @@ def flight_figures(
     ax.set_ylabel("sensed bus current (A)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    paths.append(_save(fig, out / "currents.png"))
+    paths.append(save_figure(fig, out / "currents.png"))
 
     fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
     axes[0].plot(t, log["voltage_left_v"], "tab:blue", lw=0.3, label="left")
@@ -164,7 +164,7 @@ def flight_figures(
     axes[1].legend(fontsize=8, ncol=4)
     for ax in axes:
         ax.grid(alpha=0.3)
-    paths.append(_save(fig, out / "voltages.png"))
+    paths.append(save_figure(fig, out / "voltages.png"))
     return paths
 
 
@@ -196,7 +196,7 @@ def altitude_figure(log: dict[str, np.ndarray], world: World, path: Path) -> Pat
     ax.set_ylabel("z (m)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def merged_map_figure(world: World, maps: list[dict], path: Path) -> Path:
@@ -222,7 +222,7 @@ def merged_map_figure(world: World, maps: list[dict], path: Path) -> Path:
     ax.set_title(f"{world.name}: {len(maps)} flights merged")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _wingbeat_mean(t: np.ndarray, values: np.ndarray, period_s: float = 1 / 34.0) -> np.ndarray:
@@ -231,10 +231,3 @@ def _wingbeat_mean(t: np.ndarray, values: np.ndarray, period_s: float = 1 / 34.0
     n = max(1, round(period_s / float(np.median(np.diff(t)))))
     kernel = np.ones(n) / n
     return np.convolve(values, kernel, mode="same")
-
-
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path

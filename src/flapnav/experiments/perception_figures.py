@@ -8,23 +8,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from flapnav import plots  # selects the Agg backend
 from flapnav.flight.calibration import GroundCalibration, LinearFit, WallBounds
 from flapnav.flight.events import CollisionEvent, Event, GroundEvent, GustEvent
 from flapnav.flight.wingbeat import HalfStroke, Wing
+from flapnav.plots import save_figure
 
 if TYPE_CHECKING:
     from flapnav.experiments.calibration import StandPoint
     from flapnav.flight.perception import WingbeatRecord
 
 import matplotlib.pyplot as plt
-
-
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=plots.DPI)
-    plt.close(fig)
-    return path
 
 
 def _series(points: Sequence[StandPoint], voltage_v: float, name: str):
@@ -49,7 +42,7 @@ def ground_lift(points: Sequence[StandPoint], voltages_v: Sequence[float], path:
         ax.legend(fontsize=8, ncol=2)
     axes[0].set_title("Stand: lift and wing drag against clearance (dashed 3.3 c̄, dotted 2.3 c̄)")
     axes[1].set_xlabel("clearance D/c̄")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def ground_currents(
@@ -76,7 +69,7 @@ def ground_currents(
         )
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8, ncol=2)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def wall_calibration(
@@ -112,7 +105,7 @@ def wall_calibration(
             ax.legend(fontsize=8)
     for ax in axes[1]:
         ax.set_xlabel("drive amplitude (V)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _mark(ax, events: Sequence[Event]) -> None:
@@ -156,7 +149,7 @@ def sense_currents(
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time (s)")
     axes[0].set_title("Wing loading per wingbeat (red: collision, purple: gust, green: ground)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def sense_clearance(records: Sequence[WingbeatRecord], events: Sequence[Event], path: Path) -> Path:
@@ -184,4 +177,4 @@ def sense_clearance(records: Sequence[WingbeatRecord], events: Sequence[Event], 
         ax.legend(fontsize=8, loc="upper right")
     else:
         ax.set_title("no clearance estimate (no wingbeat free of strikes inside the calibration)")
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -238,9 +238,6 @@ class Mission:
         """How long the mission has been over (0 while it is not)."""
         return t_s - self._t_phase if self.phase == Phase.DONE else 0.0
 
-    def route_distance_m(self) -> float:
-        return float(self._cumulative[-1])
-
     def along_track_m(self, xy: np.ndarray) -> float:
         """Distance along the route of the route point nearest to ``xy``."""
         best, along = math.inf, 0.0

@@ -23,6 +23,7 @@ from numba import carray
 
 from flapnav.frames import SENSOR_COLUMNS
 from flapnav.sim.aero import F_CLEARANCE, F_OUT, F_OUT_STRIDE, F_WIND, _as_pointer
+from flapnav.sim.motor import armature_current_a, bus_current_a
 from flapnav.sim.sensors import (
     N_ACCEL,
     N_CURRENT,
@@ -217,9 +218,8 @@ def plant_tick(
     for side in range(2):
         volt = voltages[side]
         rate = qvel[ic[K_STROKE_DOF + side]]
-        armature = (volt - f[P_BACK_EMF] * rate) / f[P_RESISTANCE]
-        duty = min(1.0, max(-1.0, volt / f[P_BUS_V]))
-        bus = duty * armature
+        armature = armature_current_a(volt, rate, f[P_BACK_EMF], f[P_RESISTANCE])
+        bus = bus_current_a(volt, armature, f[P_BUS_V])
         f[P_ARMATURE + side] = armature
         f[P_BUS + side] = bus
         sensed = bus + f[P_QUIESCENT + side] + f[P_CURRENT_NOISE] * noise[N_CURRENT + side]

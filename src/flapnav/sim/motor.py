@@ -2,20 +2,12 @@
 
 The motor's mechanical side (torque per volt, back-EMF damping, rotor inertia, friction) is
 in the MuJoCo model as the stroke actuator and hinge properties (see ``sim.model``); these
-functions give its electrical side, which the plant samples.
+functions give its electrical side, which the compiled tick (``sim.kernel``) samples.
 """
 
 from __future__ import annotations
 
 import numba
-import numpy as np
-
-from flapnav.params import MotorParams
-
-
-def driver_output_v(command_v: float, motor: MotorParams) -> float:
-    """The voltage the driver can apply: the command saturated at ±``driver_limit_v``."""
-    return float(np.clip(command_v, -motor.driver_limit_v, motor.driver_limit_v))
 
 
 @numba.njit(cache=True)
@@ -35,10 +27,3 @@ def bus_current_a(voltage_v: float, armature_a: float, bus_voltage_v: float) -> 
     elif duty < -1.0:
         duty = -1.0
     return duty * armature_a
-
-
-def hinge_torque_n_m(voltage_v: float, stroke_rate_rad_s: float, motor: MotorParams) -> float:
-    """Electromagnetic torque at the stroke hinge, η·N·K·i (before friction and inertia)."""
-    back_emf = motor.torque_constant_n_m_per_a * motor.gear_ratio
-    current = armature_current_a(voltage_v, stroke_rate_rad_s, back_emf, motor.resistance_ohm)
-    return motor.gearbox_efficiency * motor.gear_ratio * motor.torque_constant_n_m_per_a * current
