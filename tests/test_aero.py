@@ -193,14 +193,16 @@ def test_lift_factor_peaks_at_3_3_chords_drag_factor_bottoms_at_2_3() -> None:
     clearances = np.arange(0.5, 7.0, 0.01)
     factors = factors_over(clearances)
     lift, drag = factors[:, 0], factors[:, 1]
-    # the factor's peak sits a little above 3.3 c̄: the reduction regime below it pulls it up,
-    # and the larger stroke there (less drag) brings the measured lift peak back to 3.3 c̄
-    assert 3.3 <= clearances[np.argmax(lift)] <= 3.5
+    # the factor alone peaks above 3.3 c̄ (the reduction regime below it pulls the peak up);
+    # the larger stroke there (less drag) brings the measured lift peak back to 3.3 c̄
+    # (tests/test_stand.py)
+    assert 3.3 <= clearances[np.argmax(lift)] <= 4.0
     assert clearances[np.argmin(drag)] == pytest.approx(2.3, abs=0.011)
-    assert 1.0 + 0.5 * GE.lift_gain < lift.max() <= 1.0 + GE.lift_gain
+    assert 1.0 < lift.max() <= 1.0 + GE.lift_gain
     assert drag.min() == pytest.approx(1.0 - GE.drag_reduction, rel=1e-3)
-    # reduction regime: below the peak, the lift factor falls under 1 near 2.2 c̄
-    assert lift[np.argmin(np.abs(clearances - GE.lift_reduction_center_chords))] < 1.0
+    # reduction regime: below the peak, the lift factor falls well under 1 at the drag trough,
+    # taking back the lift of the larger stroke there
+    assert lift[np.argmin(np.abs(clearances - GE.lift_reduction_center_chords))] < 0.8
     # drag only ever falls near the ground
     assert (drag <= 1.0).all() and (drag > 0.0).all()
 

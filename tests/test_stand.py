@@ -140,7 +140,10 @@ def test_lift_peaks_at_3_3_chords(ground_sweep, stand_run) -> None:
     peak = CLEARANCES_CHORDS[int(np.argmax(lift))]
     assert peak == pytest.approx(3.3, abs=0.3)
     far_lift_n = stand_run(far(12.0)).summary["lift_n"]
-    assert lift.max() > 1.1 * far_lift_n  # a clear in-ground-effect gain
+    # the literature's +5-10 % enhancement, and a gentle fall below the peak (a steep one
+    # is a negative roll stiffness near the ground)
+    assert 1.05 * far_lift_n < lift.max() < 1.12 * far_lift_n
+    assert lift[0] > 0.9 * lift.max()
 
 
 def test_wing_drag_bottoms_at_2_3_chords(ground_sweep, stand_run) -> None:

@@ -127,28 +127,31 @@ class GroundEffectParams:
     hence stroke load, hence motor current) by 1 − drag_reduction·b((h̃ − drag_trough) /
     drag_width), b(x) = exp(−x²/2), both tapered smoothly to nothing between
     ``fade_start_chords`` and ``fade_end_chords``. The paper's flights need the cycle-averaged
-    current at 2-2.3 c̄ to sit well below its 3.3 c̄ value; through this motor at resonance a
-    drag dip lowers the current only by raising the stroke amplitude (and so the lift): a 25 %
-    current drop would take a 35 % larger stroke. The drag dip is made as deep as the stroke
-    allows, and the lift of the larger stroke below 3.3 c̄ is taken back by the reduction
-    regime that flapping-wing ground effect shows there (lit §2: enhancement, reduction,
-    recovery), so the stand keeps the paper's lift peak at 3.3 c̄ and drag trough at 2.3 c̄
-    (README, "Ground effect"); the current falls ~3 % from far field to 3.3 c̄ and ~5 % more
-    to 2.3 c̄.
+    current near 2.3 c̄ to sit well below its 3.3 c̄ value; through this motor at resonance a
+    drag dip lowers the current only by raising the stroke amplitude, and so the lift (the
+    35 % dip alone would raise the lift by 36 % at 2.3 c̄ at constant voltage). The lift
+    reduction regime of flapping-wing ground effect (lit §2: enhancement, reduction,
+    recovery) is centred on the drag trough with the trough's width and takes that back, so
+    what remains is the lift enhancement the literature puts at +5-10 % near 3.3 c̄: on the
+    stand the lift peaks at 3.3 c̄ (+8.5 % over far field at 10-12 V) and falls gently below
+    it (+2-3 % at 1.9-2.3 c̄), the drag dips at 2.3 c̄, and the current falls ~3 % from far
+    field to 3.3 c̄ and ~5 % more to 2.3 c̄ (README, "Ground effect"). The lift's gradient
+    with clearance below the peak is what a roll near the ground feels as a negative
+    stiffness (the lower wing loses lift), so it is kept as gentle as the peak allows.
     """
 
     enabled: bool = True
-    lift_gain: float = 0.15  # calibrated: lift peak at 3.3 c̄ despite the drag dip at 2.3 c̄
+    lift_gain: float = 0.07  # calibrated: lift peak +8.5 % at 3.3 c̄ on the stand (lit: 5-10 %)
     lift_peak_chords: float = 3.3  # paper
     lift_width_chords: float = 0.45
-    drag_reduction: float = 0.35  # calibrated: see below
+    drag_reduction: float = 0.35  # calibrated: the current signature (docstring)
     drag_trough_chords: float = 2.3  # paper
     drag_width_chords: float = 0.75
     # the "reduction" regime of flapping-wing ground effect (Lu et al. 2016: enhancement,
     # reduction, recovery as the wing nears the ground): less lift below the 3.3 c̄ peak
-    lift_reduction: float = 0.30  # calibrated with the two above
-    lift_reduction_center_chords: float = 2.2
-    lift_reduction_width_chords: float = 0.5
+    lift_reduction: float = 0.25  # calibrated: cancels the drag dip's stroke-driven lift
+    lift_reduction_center_chords: float = 2.3  # on the drag trough, with its width
+    lift_reduction_width_chords: float = 0.75
     fade_start_chords: float = 4.5
     fade_end_chords: float = 5.5  # lit: no effect beyond ~5 c̄ (1.5 R)
     max_ray_m: float = 1.0  # rays longer than this see no ground
