@@ -88,7 +88,8 @@ class WingParams:
 
     length_m: float = 0.070
     mean_chord_m: float = 0.0212  # paper: c̄ = 21.2 mm
-    thickness_m: float = 0.0008  # collision plate
+    thickness_m: float = 0.0008  # membrane (drawn only)
+    spar_radius_m: float = 0.001  # leading-edge spar, the wing's collision shape
     r00: float = 0.999407407407407
     r11: float = 0.450820740740741
     r22: float = 0.284203623407408
@@ -271,17 +272,23 @@ class MocapParams:
 class ContactParams:
     """Contacts of the robot with world geometry (MuJoCo soft constraints).
 
-    Wings: stiff (a strike must stop the stroke within a few physics steps) but springy — the
-    real wings are flexible membranes that give and spring back, so a strike truncates the
-    stroke without killing the resonance (damping ratio 0.2: restitution ≈ 0.5). Landing gear
-    and torso: critically damped, a softer time constant for landings. Impedance (MuJoCo
-    solimp d0, d_width, width): with the default 0.9-0.95 a tenth of the motor's drive leaks
-    through the contact and the wing spears into the wall. World geoms carry a tiny
-    ``solmix`` so the robot part's parameters govern each contact.
+    Wings: the leading-edge spar is the wing's collision shape (a capsule), and its contact is
+    compliant and critically damped (1 ms time constant): the real wings are flexible
+    membranes on thin carbon spars that bend around what they meet, so a strike loads the
+    motor in the half-stroke that meets the wall and gives the body only a small push. A
+    stiff, springy stop instead acts as a pole vault: at 60-80° of stroke the spar points at
+    a wall ahead, the stroke has little leverage on the wall normal, and the stop throws the
+    12 g body back at metres per second. Spar on wall friction 0.2. Landing gear and torso:
+    critically damped, 2 ms, friction 0.3. Impedance (MuJoCo solimp d0, d_width, width): with
+    the default 0.9-0.95 a tenth of the motor's drive leaks through the contact and the wing
+    spears into the wall. World geoms carry a tiny ``solmix`` and the lowest friction so the
+    robot part's parameters govern each contact (MuJoCo takes the larger friction of two
+    geoms).
     """
 
-    wing_time_constant_s: float = 5e-4
-    wing_damping_ratio: float = 0.2
+    wing_time_constant_s: float = 1e-3
+    wing_damping_ratio: float = 1.0
+    wing_friction: float = 0.2
     body_time_constant_s: float = 2e-3
     body_damping_ratio: float = 1.0
     impedance: Vec3 = (0.99, 0.999, 0.001)

@@ -3,8 +3,9 @@
 The loop is the design's onboard tick: plant.step (sensors) → flight software (estimate,
 mission, control) → next drive voltages; every tick's row (sensor samples, truth, estimates,
 commands) goes to the Parquet log. The flight stops at the goal, the time limit, a crash
-(the torso touching the world), numeric divergence, or Ctrl-C; whatever stops it, the run
-folder is completed: metrics.json (with the status), log.parquet, map.json, world.toml, figures.
+(the torso touching the world, or the body tipped past 90°), numeric divergence, or Ctrl-C;
+whatever stops it, the run folder is completed: metrics.json (with the status), log.parquet,
+map.json, world.toml, figures.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ LOG_COLUMNS = ROW_COLUMNS + FLIGHT_COLUMNS
 CHECKPOINT_ROWS = 60_000  # a killed run keeps all but the last ≤ 30 s of its log
 SETTLE_AFTER_TAKEOFF_S = 2.0  # hover missions: settle (trims adapt) before the timed hover
 SETTLE_AFTER_LANDING_S = 0.25  # motors off on the ground before the flight ends
+CRASH_TILT_RAD = math.radians(90.0)  # past this the robot has lost its attitude: a crash
 
 
 class Status(enum.StrEnum):
@@ -140,7 +142,7 @@ def fly(
             if plant.diverged:
                 status = Status.DIVERGED
                 break
-            if plant.contacts.torso:
+            if plant.contacts.torso or _tilt_rad(plant_row) > CRASH_TILT_RAD:
                 status = Status.CRASHED
                 break
             if mission.done_for_s(frame.t_s) >= SETTLE_AFTER_LANDING_S:
@@ -188,6 +190,15 @@ def fly(
     if failure is not None:
         raise failure
     return FlightResult(status, metrics, out_dir, columns)
+
+
+_ROLL, _PITCH = ROW_COLUMNS.index("roll_rad"), ROW_COLUMNS.index("pitch_rad")
+
+
+def _tilt_rad(plant_row: np.ndarray) -> float:
+    """The true angle between the body's thrust axis and the vertical (scoring only)."""
+    c = math.cos(plant_row[_ROLL]) * math.cos(plant_row[_PITCH])
+    return math.acos(max(-1.0, min(1.0, c)))
 
 
 def fly_many(

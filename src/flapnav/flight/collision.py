@@ -15,6 +15,11 @@ half-strokes rises above its bound (ρ ≥ 1); the half-stroke with the larger r
 sweep met the wall, through the calibration's ``loaded_by``: on the simulated stand a wall
 met at the end of a sweep raises the current of the half-stroke that follows the impact
 most (the wing rebounds and the next sweep starts loaded), so it is measured, not assumed.
+A strike is lopsided: it raises the struck wing's other half-stroke too, but by 40-60 % of
+the loaded one (stand, 10-12 V), while a change of ground clearance, a climb or a slower
+drift raises both halves alike (going from 3.3 c̄ to out of ground effect raises both by
+about 3 %, close to the 50 % bound). So a wing counts as struck only when its other
+half-stroke's excess stays below ``max_other_share`` of the loaded one's.
 
 Confirmation against false positives (the paper allows several strikes at a spot): a
 (wing, sweep) pair must be struck in ``confirm_wingbeats`` of the last ``window_wingbeats``
@@ -118,8 +123,10 @@ class StrikeDetector:
         baseline_wingbeats: float = 100.0,
         baseline_limit: float = 0.15,
         freeze_rise: float = 0.5,
+        max_other_share: float = 0.75,
     ) -> None:
         self.bounds = bounds or WallBounds.default()
+        self._other_share = max_other_share
         self.reference = FreeReference(self.bounds, baseline_wingbeats, baseline_limit)
         self._confirm = confirm_wingbeats
         self._clear = clear_wingbeats
@@ -135,6 +142,19 @@ class StrikeDetector:
         """ρ per (wing, half-stroke) for this wingbeat, against the present baseline."""
         return self.reference.rise(stats)
 
+    def lopsided(self, rises: dict[tuple[Wing, HalfStroke], float], wing: Wing) -> bool:
+        """Whether ``wing``'s rise is a strike's shape: its other half-stroke's excess below
+        ``max_other_share`` of the loaded one's."""
+        fwd, bwd = rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD]
+        return min(fwd, bwd) <= self._other_share * max(fwd, bwd)
+
+    def strike_like(self, rises: dict[tuple[Wing, HalfStroke], float], level: float) -> bool:
+        """Whether some wing rises to ``level`` of its bound in a strike's shape."""
+        return any(
+            max(rises[wing, h] for h in HalfStroke) >= level and self.lopsided(rises, wing)
+            for wing in Wing
+        )
+
     def update(self, stats: WingbeatStats) -> list[CollisionEvent]:
         rises = self.rises(stats)
         self.last_rises = rises
@@ -145,7 +165,7 @@ class StrikeDetector:
             half = HalfStroke.FORWARD if fwd >= bwd else HalfStroke.BACKWARD
             top = max(fwd, bwd)
             sweep = self.bounds.half(wing, half).loaded_by
-            if top >= 1.0:
+            if top >= 1.0 and self.lopsided(rises, wing):
                 struck[wing, sweep] = top
                 self._sensed[wing, sweep] = half
             if top < self._freeze and not self._active[wing]:

@@ -54,6 +54,11 @@ def _fmt(values) -> str:
     return " ".join(f"{float(v):.10g}" for v in values)
 
 
+def _friction(sliding: float) -> str:
+    """MuJoCo's friction triple: sliding, torsional, rolling."""
+    return f"{sliding:.6g} 0.005 0.0001"
+
+
 def _mirror(props: MassProperties, side: str) -> MassProperties:
     """Mass properties of a right-side link, the mirror image (y → −y) of the left one."""
     if side == "left":
@@ -99,6 +104,8 @@ def _world_geoms(
         "solmix": f"{WORLD_SOLMIX:g}",
         "solref": _fmt((contact.body_time_constant_s, contact.body_damping_ratio)),
         "solimp": _fmt(contact.impedance),
+        # MuJoCo takes the larger of two geoms' friction: the world's must not override
+        "friction": _friction(min(contact.friction, contact.wing_friction)),
     }
     if (world is None and floor) or (world is not None and world.floor):
         ET.SubElement(
@@ -206,16 +213,6 @@ def _wing(torso: ET.Element, params: RobotParams, side: str) -> None:
         range=_fmt((-joints.stroke_limit_rad, joints.stroke_limit_rad)),
         **{"class": "limit"},
     )
-    ET.SubElement(
-        stroke,
-        "geom",
-        name=f"spar_{side}",
-        type="capsule",
-        fromto=_fmt((0.0, 0.0, 0.0, 0.0, sign * wing.length_m, 0.0)),
-        size="0.0006",
-        rgba="0.3 0.3 0.3 1",
-        **{"class": "visual"},
-    )
     plate = ET.SubElement(stroke, "body", name=f"wing_{side}")
     _inertial(plate, _mirror(params.body.wing, side))
     ET.SubElement(
@@ -232,10 +229,20 @@ def _wing(torso: ET.Element, params: RobotParams, side: str) -> None:
         plate,
         "geom",
         name=f"wing_{side}",
+        type="capsule",
+        fromto=_fmt((0.0, 0.0, 0.0, 0.0, sign * wing.length_m, 0.0)),
+        size=_fmt((wing.spar_radius_m,)),
+        **{"class": "wing"},
+    )
+    ET.SubElement(
+        plate,
+        "geom",
+        name=f"membrane_{side}",
         type="box",
         pos=_fmt((0.0, sign * 0.5 * wing.length_m, -0.5 * wing.mean_chord_m)),
         size=_fmt((0.5 * wing.thickness_m, 0.5 * wing.length_m, 0.5 * wing.mean_chord_m)),
-        **{"class": "wing"},
+        rgba="0.85 0.85 0.95 0.8",
+        **{"class": "visual"},
     )
 
 
@@ -289,14 +296,14 @@ def build_mjcf(
         "contype": "2",
         "conaffinity": "1",
         "solimp": _fmt(contact.impedance),
-        "friction": f"{contact.friction:.6g} 0.005 0.0001",
+        "friction": _friction(contact.friction),
         "margin": f"{contact.margin_m:.6g}",
         "mass": "0",
     }
     wing_solref = _fmt((contact.wing_time_constant_s, contact.wing_damping_ratio))
     body_solref = _fmt((contact.body_time_constant_s, contact.body_damping_ratio))
     wing_default = ET.SubElement(default, "default", **{"class": "wing"})
-    wing_contact = dict(robot_contact)
+    wing_contact = dict(robot_contact, friction=_friction(contact.wing_friction))
     if not params.terms.wing_contact:  # ablation: wings pass through the world
         wing_contact.update(contype="0", conaffinity="0")
     ET.SubElement(
