@@ -8,7 +8,8 @@ rises (:attr:`history`) for figures. Each wingbeat's means are first corrected f
 drive bias (the ground calibration's :class:`~flapnav.flight.calibration.BiasResponse`,
 when it has one), as all calibrations were made without bias. Wingbeats in which a
 half-stroke rises beyond ``strike_like_rise`` of its strike bound, in a strike's lopsided
-shape, are kept from the ground detector (a rise of both halves alike is the ground's). Wingbeats driven outside what the calibrations cover (amplitude or bias more than
+shape, are kept from the ground detector (a rise of both halves alike is the ground's).
+Wingbeats driven outside what the calibrations cover (amplitude or bias more than
 ``range_margin_v`` beyond their measured ranges) go to no detector at all: extrapolated
 free currents are not trustworthy enough for signals of a few per cent; nor do the first
 ``settle_wingbeats`` (the motors' start-up). :attr:`skipped_wingbeats` counts both.
