@@ -156,21 +156,20 @@ def test_collision_filter_robot_never_self_always_world() -> None:
             assert model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0
 
 
-def test_wing_pushed_into_the_torso_makes_no_contact(stand_model) -> None:
-    """Stroke at its limit with the pitch at its stop: the plate overlaps the torso box."""
-    data = mujoco.MjData(stand_model)
+def test_robot_geoms_never_collide_with_each_other(stand_model) -> None:
+    """No pair of colliding robot geoms passes MuJoCo's contype/conaffinity filter, so the
+    wings, gear and torso can overlap (stroke at its limit, wing roots clapping) freely."""
     index = ModelIndex.of(stand_model)
-    joints = PARAMS.joints
-    for side in (0, 1):
-        data.qpos[index.stroke_qpos[side]] = -joints.stroke_limit_rad
-        data.qpos[index.pitch_qpos[side]] = joints.pitch_limit_rad
-    mujoco.mj_forward(stand_model, data)
-    fromto = np.zeros(6)
-    distance_m = mujoco.mj_geomDistance(
-        stand_model, data, index.wing_geoms[0], index.torso_geom, 0.1, fromto
-    )
-    assert distance_m < -1e-3  # the geoms interpenetrate...
-    assert data.ncon == 0  # ...and MuJoCo generates no contact for them
+    robot = [
+        g
+        for g in range(stand_model.ngeom)
+        if g not in index.world_geoms
+        and (stand_model.geom_contype[g] or stand_model.geom_conaffinity[g])
+    ]
+    assert set(index.wing_geoms) | {index.torso_geom, index.gear_geom} <= set(robot)
+    for i in robot:
+        for j in robot:
+            assert not stand_model.geom_contype[i] & stand_model.geom_conaffinity[j]
 
 
 def test_hard_flapping_near_ground_has_no_robot_robot_contact() -> None:

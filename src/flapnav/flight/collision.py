@@ -15,11 +15,12 @@ half-strokes rises above its bound (ρ ≥ 1); the half-stroke with the larger r
 sweep met the wall, through the calibration's ``loaded_by``: on the simulated stand a wall
 met at the end of a sweep raises the current of the half-stroke that follows the impact
 most (the wing rebounds and the next sweep starts loaded), so it is measured, not assumed.
-A strike is lopsided: it raises the struck wing's other half-stroke too, but by 40-60 % of
-the loaded one (stand, 10-12 V), while a change of ground clearance, a climb or a slower
-drift raises both halves alike (going from 3.3 c̄ to out of ground effect raises both by
-about 3 %, close to the 50 % bound). So a wing counts as struck only when its other
-half-stroke's excess stays below ``max_other_share`` of the loaded one's.
+A strike is lopsided: it raises the struck wing's other half-stroke too, but less (stand:
++6.4 % against +2.6 % at 10 V, +13 % against +10 % in a deep strike at 13 V), while a change
+of ground clearance raises both halves alike (from 3.3 c̄ to out of ground effect both rise
+about 3 %, close to the 50 % bound). So a wing counts as struck only when the loaded
+half-stroke's rise exceeds the other's by at least ``min_lopsidedness`` (in ρ, where the
+stand's strikes give 0.3-1 and the wingbeat noise about 0.04).
 
 Confirmation against false positives (the paper allows several strikes at a spot): a
 (wing, sweep) pair must be struck in ``confirm_wingbeats`` of the last ``window_wingbeats``
@@ -123,10 +124,10 @@ class StrikeDetector:
         baseline_wingbeats: float = 100.0,
         baseline_limit: float = 0.15,
         freeze_rise: float = 0.5,
-        max_other_share: float = 0.75,
+        min_lopsidedness: float = 0.2,
     ) -> None:
         self.bounds = bounds or WallBounds.default()
-        self._other_share = max_other_share
+        self._lopsidedness = min_lopsidedness
         self.reference = FreeReference(self.bounds, baseline_wingbeats, baseline_limit)
         self._confirm = confirm_wingbeats
         self._clear = clear_wingbeats
@@ -143,10 +144,10 @@ class StrikeDetector:
         return self.reference.rise(stats)
 
     def lopsided(self, rises: dict[tuple[Wing, HalfStroke], float], wing: Wing) -> bool:
-        """Whether ``wing``'s rise is a strike's shape: its other half-stroke's excess below
-        ``max_other_share`` of the loaded one's."""
+        """Whether ``wing``'s rise is a strike's shape: the loaded half-stroke's rise above
+        the other's by ``min_lopsidedness``."""
         fwd, bwd = rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD]
-        return min(fwd, bwd) <= self._other_share * max(fwd, bwd)
+        return abs(fwd - bwd) >= self._lopsidedness
 
     def strike_like(self, rises: dict[tuple[Wing, HalfStroke], float], level: float) -> bool:
         """Whether some wing rises to ``level`` of its bound in a strike's shape."""
