@@ -15,12 +15,14 @@ half-strokes rises above its bound (ρ ≥ 1); the half-stroke with the larger r
 sweep met the wall, through the calibration's ``loaded_by``: on the simulated stand a wall
 met at the end of a sweep raises the current of the half-stroke that follows the impact
 most (the wing rebounds and the next sweep starts loaded), so it is measured, not assumed.
-A strike is lopsided: it raises the struck wing's other half-stroke too, but less (stand:
-+6.4 % against +2.6 % at 10 V, +13 % against +10 % in a deep strike at 13 V), while a change
-of ground clearance raises both halves alike (from 3.3 c̄ to out of ground effect both rise
-about 3 %, close to the 50 % bound). So a wing counts as struck only when the loaded
-half-stroke's rise exceeds the other's by at least ``min_lopsidedness`` (in ρ, where the
-stand's strikes give 0.3-1 and the wingbeat noise about 0.04).
+A strike has a shape (:func:`strike_shaped`): it raises the struck wing's other half-stroke
+too, but less (stand: +6.4 % against +2.6 % at 10 V, +13 % against +10 % in a deep strike
+at 13 V). A change of ground clearance raises both halves alike (from 3.3 c̄ to out of ground
+effect both rise about 3 %, close to the 50 % bound); a head or tail wind raises one half
+and lowers the other. So a wing counts as struck at level L (1 for a strike, less for
+"strike-like") only when its loaded half-stroke rises to L, exceeds the other's rise by
+``LOPSIDED`` · L and the other rises by at least ``OTHER_RISE`` · L (in ρ, where the stand's
+strikes give 0.3-1 for the difference and 0.8-2 for the other half, the noise about 0.04).
 
 Confirmation against false positives (the paper allows several strikes at a spot): a
 (wing, sweep) pair must be struck in ``confirm_wingbeats`` of the last ``window_wingbeats``
@@ -39,6 +41,14 @@ from flapnav.flight.events import CollisionEvent, Direction
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 
 PAIRS = tuple((wing, sweep) for wing in Wing for sweep in HalfStroke)
+LOPSIDED = 0.2  # the loaded half-stroke's rise above the other's, per unit of level
+OTHER_RISE = 0.25  # the other half-stroke's own rise, per unit of level
+
+
+def strike_shaped(rise_forward: float, rise_backward: float, level: float = 1.0) -> bool:
+    """Whether one wing's half-stroke rises ρ are a strike's at ``level`` (module docstring)."""
+    top, other = max(rise_forward, rise_backward), min(rise_forward, rise_backward)
+    return top >= level and top - other >= LOPSIDED * level and other >= OTHER_RISE * level
 
 
 class FreeReference:
@@ -124,10 +134,8 @@ class StrikeDetector:
         baseline_wingbeats: float = 100.0,
         baseline_limit: float = 0.15,
         freeze_rise: float = 0.5,
-        min_lopsidedness: float = 0.2,
     ) -> None:
         self.bounds = bounds or WallBounds.default()
-        self._lopsidedness = min_lopsidedness
         self.reference = FreeReference(self.bounds, baseline_wingbeats, baseline_limit)
         self._confirm = confirm_wingbeats
         self._clear = clear_wingbeats
@@ -143,16 +151,11 @@ class StrikeDetector:
         """ρ per (wing, half-stroke) for this wingbeat, against the present baseline."""
         return self.reference.rise(stats)
 
-    def lopsided(self, rises: dict[tuple[Wing, HalfStroke], float], wing: Wing) -> bool:
-        """Whether ``wing``'s rise is a strike's shape: the loaded half-stroke's rise above
-        the other's by ``min_lopsidedness``."""
-        fwd, bwd = rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD]
-        return abs(fwd - bwd) >= self._lopsidedness
-
-    def strike_like(self, rises: dict[tuple[Wing, HalfStroke], float], level: float) -> bool:
-        """Whether some wing rises to ``level`` of its bound in a strike's shape."""
+    @staticmethod
+    def strike_like(rises: dict[tuple[Wing, HalfStroke], float], level: float) -> bool:
+        """Whether some wing's rises are a strike's shape at ``level`` of its bound."""
         return any(
-            max(rises[wing, h] for h in HalfStroke) >= level and self.lopsided(rises, wing)
+            strike_shaped(rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD], level)
             for wing in Wing
         )
 
@@ -166,10 +169,10 @@ class StrikeDetector:
             half = HalfStroke.FORWARD if fwd >= bwd else HalfStroke.BACKWARD
             top = max(fwd, bwd)
             sweep = self.bounds.half(wing, half).loaded_by
-            if top >= 1.0 and self.lopsided(rises, wing):
+            if strike_shaped(fwd, bwd):
                 struck[wing, sweep] = top
                 self._sensed[wing, sweep] = half
-            if top < self._freeze and not self._active[wing]:
+            if not strike_shaped(fwd, bwd, self._freeze) and not self._active[wing]:
                 calm_wings.append(wing)
         if calm_wings:
             self.reference.adapt(stats, tuple(calm_wings))

@@ -25,7 +25,7 @@ signatures, measured on the simulated stand (1 m/s, 8-15 V; in units of ī):
 A change common to all four half-strokes (ground effect, a voltage change) is neither. The
 larger signature, over its threshold, names the side the wind blows from; it must hold for
 ``confirm_wingbeats`` wingbeats in a row, with no half-stroke rising beyond
-``strike_rise`` of its strike bound (that is the strike detector's impulsive signature, and
+``strike_rise`` of its strike bound in a strike's shape (the strike detector's signature, and
 resets the count), to raise a :class:`GustEvent`. The episode then lasts until the signature
 has been under half its threshold for ``clear_wingbeats``. The baseline learns each
 wingbeat only ``learn_delay_wingbeats`` later, and only if the signature stayed under half
@@ -39,7 +39,7 @@ from __future__ import annotations
 from collections import deque
 
 from flapnav.flight.calibration import WallBounds
-from flapnav.flight.collision import PAIRS, FreeReference
+from flapnav.flight.collision import PAIRS, FreeReference, StrikeDetector
 from flapnav.flight.events import GustEvent, WindSide
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 
@@ -90,7 +90,7 @@ class GustDetector:
 
     def update(self, stats: WingbeatStats) -> list[GustEvent]:
         rises = self.reference.rise(stats)
-        if max(rises.values()) >= self._strike_rise:  # an impact, not a gust
+        if StrikeDetector.strike_like(rises, self._strike_rise):  # an impact, not a gust
             self._window.clear()
             self._candidate, self._count = None, 0
             return []
