@@ -26,7 +26,9 @@ strikes give 0.3-1 for the difference and 0.8-2 for the other half, the noise ab
 
 Confirmation against false positives (the paper allows several strikes at a spot): a
 (wing, sweep) pair must be struck in ``confirm_wingbeats`` of the last ``window_wingbeats``
-wingbeats. When it confirms, the event is two-winged (``front``/``back``) if the other wing
+wingbeats. In free flight a touch is one wingbeat long (the wall pushes the robot back, and
+the next touch comes some 20 wingbeats later as the controller brings it in again), so the
+window spans repeated touches rather than consecutive wingbeats. When it confirms, the event is two-winged (``front``/``back``) if the other wing
 is struck in the same sweep in at least half that many, else one-winged
 (``front-left`` ...). Each wing struck then stays in its episode, raising no new event
 (whichever sweep), until it has been free for ``clear_wingbeats`` wingbeats in a row.
@@ -128,8 +130,8 @@ class StrikeDetector:
         self,
         bounds: WallBounds | None = None,
         *,
-        window_wingbeats: int = 4,
-        confirm_wingbeats: int = 3,
+        window_wingbeats: int = 40,
+        confirm_wingbeats: int = 2,
         clear_wingbeats: int = 6,
         baseline_wingbeats: float = 100.0,
         baseline_limit: float = 0.15,
@@ -212,6 +214,7 @@ class StrikeDetector:
             strongest = max(pairs, key=lambda p: self._strength[p])
             for wing in wings:
                 self._active[wing] = True
+                self._hits[wing, sweep].clear()  # these hits are spent on this event
             events.append(
                 CollisionEvent(
                     stats.t_s,
