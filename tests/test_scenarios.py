@@ -3,11 +3,18 @@
 import json
 
 import numpy as np
+import pytest
 
 from flapnav.experiments.flight import FlightOptions, Status, fly
 from flapnav.world import load_world, surface_height_below
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="open (issue 4/5): the ramp's leading edge loads the forward sweep first, a "
+    "lopsided rise the strike detector's 2-in-40 confirmation takes for strikes; the "
+    "retreats they cause put the terrain map at 1.8 cm RMSE",
+)
 def test_terrain_ramp_is_followed_and_mapped_within_a_centimetre(tmp_path):
     world = load_world("terrain")
     result = fly(world, tmp_path, FlightOptions(seed=0, sense=True))

@@ -28,8 +28,9 @@ Confirmation against false positives (the paper allows several strikes at a spot
 (wing, sweep) pair must be struck in ``confirm_wingbeats`` of the last ``window_wingbeats``
 wingbeats. In free flight a touch is one wingbeat long (the wall pushes the robot back, and
 the next touch comes some 20 wingbeats later as the controller brings it in again), so the
-window spans repeated touches rather than consecutive wingbeats. When it confirms, the event is two-winged (``front``/``back``) if the other wing
-is struck in the same sweep in at least half that many, else one-winged
+window spans repeated touches rather than consecutive wingbeats. When it confirms, the event
+is two-winged (``front``/``back``) if the other wing is struck in the same sweep in at least
+half that many, else one-winged
 (``front-left`` ...). Each wing struck then stays in its episode, raising no new event
 (whichever sweep), until it has been free for ``clear_wingbeats`` wingbeats in a row.
 """
@@ -179,7 +180,7 @@ class StrikeDetector:
         if calm_wings:
             self.reference.adapt(stats, tuple(calm_wings))
         for pair in PAIRS:
-            hit = pair in struck
+            hit = pair in struck and not self._active[pair[0]]  # an episode spends its hits
             self._hits[pair].append(hit)
             if hit:
                 self._strength[pair] = max(self._strength[pair], struck[pair])
