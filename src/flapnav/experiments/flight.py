@@ -142,7 +142,7 @@ def fly(
             if plant.diverged:
                 status = Status.DIVERGED
                 break
-            if plant.contacts.torso or _tilt_rad(plant_row) > CRASH_TILT_RAD:
+            if plant.contacts.torso or _tipped_over(plant_row):
                 status = Status.CRASHED
                 break
             if mission.done_for_s(frame.t_s) >= SETTLE_AFTER_LANDING_S:
@@ -193,12 +193,13 @@ def fly(
 
 
 _ROLL, _PITCH = ROW_COLUMNS.index("roll_rad"), ROW_COLUMNS.index("pitch_rad")
+_COS_CRASH_TILT = math.cos(CRASH_TILT_RAD)
 
 
-def _tilt_rad(plant_row: np.ndarray) -> float:
-    """The true angle between the body's thrust axis and the vertical (scoring only)."""
-    c = math.cos(plant_row[_ROLL]) * math.cos(plant_row[_PITCH])
-    return math.acos(max(-1.0, min(1.0, c)))
+def _tipped_over(plant_row: np.ndarray) -> bool:
+    """Whether the true tilt of the thrust axis from the vertical is past CRASH_TILT_RAD
+    (scoring only); cos(tilt) = cos(roll)·cos(pitch), compared without an arccos each tick."""
+    return math.cos(plant_row[_ROLL]) * math.cos(plant_row[_PITCH]) < _COS_CRASH_TILT
 
 
 def fly_many(

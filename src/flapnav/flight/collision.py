@@ -54,6 +54,14 @@ def strike_shaped(rise_forward: float, rise_backward: float, level: float = 1.0)
     return top >= level and top - other >= LOPSIDED * level and other >= OTHER_RISE * level
 
 
+def strike_like(rises: dict[tuple[Wing, HalfStroke], float], level: float) -> bool:
+    """Whether some wing's rises ρ are a strike's shape at ``level`` of its bound."""
+    return any(
+        strike_shaped(rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD], level)
+        for wing in Wing
+    )
+
+
 class FreeReference:
     """The free half-stroke currents per wing, calibrated and slowly re-baselined.
 
@@ -153,14 +161,6 @@ class StrikeDetector:
     def rises(self, stats: WingbeatStats) -> dict[tuple[Wing, HalfStroke], float]:
         """ρ per (wing, half-stroke) for this wingbeat, against the present baseline."""
         return self.reference.rise(stats)
-
-    @staticmethod
-    def strike_like(rises: dict[tuple[Wing, HalfStroke], float], level: float) -> bool:
-        """Whether some wing's rises are a strike's shape at ``level`` of its bound."""
-        return any(
-            strike_shaped(rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD], level)
-            for wing in Wing
-        )
 
     def update(self, stats: WingbeatStats) -> list[CollisionEvent]:
         rises = self.rises(stats)

@@ -39,7 +39,7 @@ from __future__ import annotations
 from collections import deque
 
 from flapnav.flight.calibration import WallBounds
-from flapnav.flight.collision import PAIRS, FreeReference, StrikeDetector
+from flapnav.flight.collision import PAIRS, FreeReference, strike_like
 from flapnav.flight.events import GustEvent, WindSide
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 
@@ -90,7 +90,7 @@ class GustDetector:
 
     def update(self, stats: WingbeatStats) -> list[GustEvent]:
         rises = self.reference.rise(stats)
-        if StrikeDetector.strike_like(rises, self._strike_rise):  # an impact, not a gust
+        if strike_like(rises, self._strike_rise):  # an impact, not a gust
             self._window.clear()
             self._candidate, self._count = None, 0
             return []

@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from flapnav.flight.calibration import GroundCalibration, WallBounds
-from flapnav.flight.collision import StrikeDetector
+from flapnav.flight.collision import StrikeDetector, strike_like
 from flapnav.flight.events import ClearanceEstimate, Event
 from flapnav.flight.ground import GroundDetector
 from flapnav.flight.gust import GustDetector
@@ -118,7 +118,7 @@ class Perception:
         events += self.strikes.update(stats)
         events += self.gusts.update(stats)
         rises = self.strikes.last_rises
-        disturbed = self.strikes.strike_like(rises, self.strike_like_rise)
+        disturbed = strike_like(rises, self.strike_like_rise)
         events += self.ground.update(stats, disturbed=disturbed)
         if self.history is not None:
             self.history.append(

@@ -306,9 +306,7 @@ def build_mjcf(
     wing_contact = dict(robot_contact, friction=_friction(contact.wing_friction))
     if not params.terms.wing_contact:  # ablation: wings pass through the world
         wing_contact.update(contype="0", conaffinity="0")
-    ET.SubElement(
-        wing_default, "geom", rgba="0.85 0.85 0.95 0.8", solref=wing_solref, **wing_contact
-    )
+    ET.SubElement(wing_default, "geom", rgba="0.3 0.3 0.3 1", solref=wing_solref, **wing_contact)
     gear_default = ET.SubElement(default, "default", **{"class": "gear"})
     ET.SubElement(gear_default, "geom", rgba="0.2 0.2 0.2 1", solref=body_solref, **robot_contact)
     torso_default = ET.SubElement(default, "default", **{"class": "torso"})
