@@ -120,7 +120,7 @@ def test_ground_search_climbs_out_of_ground_effect_then_descends_until_confirmed
     z0 = 0.0215
     t, z = 0.0, z0
     phases = []
-    for _ in range(4000):
+    for _ in range(8000):
         ref = mission.update(t, np.array([0.0, 0.0, z]))
         z = ref.position_m[2]
         phases.append(mission.phase)

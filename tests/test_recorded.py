@@ -45,7 +45,7 @@ def test_good_csv_with_imu_and_extra_columns(tmp_path: Path) -> None:
         np.isnan(rec.columns["gyro_y_rad_s"]).all() and np.isnan(rec.columns["accel_x_m_s2"]).all()
     )
     assert "comment" not in rec.columns
-    first = next(rec.rows())
+    first = next(rec.rows())[:5]
     assert first == pytest.approx(tuple(rows()[0]))
 
 

@@ -90,3 +90,29 @@ def test_sense_command(runs, tmp_path: Path, capsys) -> None:
     bad = tmp_path / "bad.json"
     bad.write_text("{}")
     assert main(["sense", str(path), "--out", str(out), "--wall-bounds", str(bad)]) == 2
+
+
+def test_sense_on_a_sensing_flights_log_gives_the_flights_events(tmp_path: Path) -> None:
+    """The flight log carries the reference manoeuvre's known clearances, so the offline
+    pass references the same way and confirms the same events at the same samples."""
+    from flapnav.experiments.flight import FlightOptions, fly
+    from flapnav.flight.events import Direction
+    from flapnav.logs import read_log
+    from flapnav.world import load_world
+
+    fly(load_world("wall"), tmp_path / "run", FlightOptions(seed=0, sense=True, time_limit_s=20))
+    log = read_log(tmp_path / "run" / "log.parquet")
+    directions = list(Direction)
+    online = [
+        ("collision", round(float(t), 4), directions[int(k) - 1].value)
+        for t, k in zip(log["t_s"], log["event_collision"], strict=True)
+        if k > 0
+    ] + [("ground", round(float(t), 4), None) for t in log["t_s"][log["event_ground"] > 0]]
+    assert any(kind == "collision" for kind, _, _ in online)  # the wall was felt
+    result = sense(tmp_path / "run" / "log.parquet", tmp_path / "out")
+    offline = [
+        (e.kind.value, round(e.t_s, 4), e.direction.value if e.kind.value == "collision" else None)
+        for e in result.events
+        if e.kind.value in ("collision", "ground")
+    ]
+    assert sorted(offline, key=lambda e: e[1]) == sorted(online, key=lambda e: e[1])

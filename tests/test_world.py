@@ -94,7 +94,7 @@ def test_hover_world() -> None:
     world = load_world("hover")
     assert world.floor and not world.boxes
     assert world.mission.start_m == world.mission.goal_m == (0.0, 0.0)
-    assert world.mission.time_limit_s == 25.0
+    assert world.mission.time_limit_s == 40.0
 
 
 def test_terrain_world_has_a_one_foot_20_degree_ramp_rising_from_the_floor() -> None:
@@ -138,14 +138,14 @@ def test_corridor_world() -> None:
                     assert surface_height_below(world, wall_x, wall_y) > 0.3
                     in_x, in_y = point + sign * 0.14 * side
                     assert surface_height_below(world, in_x, in_y) < 0.05
-    assert 0.02 <= max(heights) <= 0.03
+    assert max(heights) == pytest.approx(0.015)  # the platform, under the ring's clearance
     assert min(heights) == 0.0
 
 
 def test_stairs_world() -> None:
     world = load_world("stairs")
     profile = [surface_height_below(world, x, 0.0) for x in (-0.2, -0.1, 0.0, 0.1, 0.35)]
-    assert profile == pytest.approx([0.0, 0.03, 0.06, 0.09, 0.09], abs=1e-12)
+    assert profile == pytest.approx([0.0, 0.015, 0.03, 0.045, 0.045], abs=1e-12)
 
 
 def test_gust_world() -> None:

@@ -8,7 +8,15 @@ CSV format (one row per sample, comma-separated, UTF-8, a header line first):
   ``current_right_a`` (each motor driver's sensed DC-bus current, A, as sampled);
 - optional IMU columns (body frame: x head, y left, z thrust axis), used where present:
   ``gyro_x_rad_s, gyro_y_rad_s, gyro_z_rad_s, accel_x_m_s2, accel_y_m_s2, accel_z_m_s2``;
-  an empty field or ``nan`` is a sample the IMU did not deliver; other columns are ignored;
+  an empty field or ``nan`` is a sample the IMU did not deliver;
+- optional ``reference_clearance_chords`` (c̄, empty elsewhere): positive on the samples
+  during which the robot referenced the stand's calibrations to itself, away from walls at
+  a known clearance of its stroke plane above the ground (:mod:`flapnav.flight.reference`;
+  a flight log has it: a hover out of ground effect, then one at the mission clearance, over
+  the take-off pad), 0 on samples to be neither referenced nor sensed (the manoeuvre between
+  those hovers). With referencing samples, ``sense`` references the same way and senses
+  nothing before them; without, the recording is read against the stand's calibrations as
+  they are. Other columns are ignored;
 - sample rate at least 1 kHz (the median interval at most 1 ms), uniform or not; no
   interval longer than 2 ms (a longer gap is an error: the 200 Hz filter and the wingbeat
   phase need the stream).
@@ -44,6 +52,8 @@ IMU_COLUMNS = (
     "accel_y_m_s2",
     "accel_z_m_s2",
 )
+REFERENCE_COLUMN = "reference_clearance_chords"
+OPTIONAL_COLUMNS = (*IMU_COLUMNS, REFERENCE_COLUMN)
 MIN_RATE_HZ = 1000.0
 MAX_GAP_S = 0.002
 _RATE_TOLERANCE = 1e-6  # relative, on the median interval
@@ -73,10 +83,19 @@ class Recording:
     def has_imu(self) -> bool:
         return all(name in self.columns for name in IMU_COLUMNS)
 
-    def rows(self) -> Iterator[tuple[float, float, float, float, float]]:
-        """(t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a) per sample."""
+    @property
+    def has_reference(self) -> bool:
+        """Whether some sample is marked with a known clearance for referencing."""
+        hold = self.columns.get(REFERENCE_COLUMN)
+        return hold is not None and bool(np.any(hold > 0.0))
+
+    def rows(self) -> Iterator[tuple[float, float, float, float, float, float]]:
+        """(t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a,
+        reference_clearance_chords) per sample (NaN where it is not referencing)."""
         arrays = [self.columns[name].tolist() for name in REQUIRED_COLUMNS]
-        return zip(*arrays, strict=True)
+        hold = self.columns.get(REFERENCE_COLUMN)
+        known = [math.nan] * self.samples if hold is None else hold.tolist()
+        return zip(*arrays, known, strict=True)
 
 
 def _parse(text: str, file: str, column: str, row: int, line: int, required: bool) -> float:
@@ -133,6 +152,24 @@ def check_timing(t_s: np.ndarray, file: str, first_line: int | None = None) -> N
         )
 
 
+def check_reference(
+    columns: dict[str, np.ndarray], file: str, first_line: int | None = None
+) -> None:
+    """ConfigError unless the optional ``reference_clearance_chords`` is ≥ 0 or NaN."""
+    hold = columns.get(REFERENCE_COLUMN)
+    if hold is None:
+        return
+    bad = np.flatnonzero(~(hold >= 0.0) & ~np.isnan(hold))
+    if len(bad):
+        k = int(bad[0])
+        line = "" if first_line is None else f" (line {first_line + k})"
+        raise ConfigError(
+            file,
+            f"{REFERENCE_COLUMN}[{k}]",
+            f"must be a clearance ≥ 0 or empty, is {float(hold[k])!r}{line}",
+        )
+
+
 def read_csv(path: str | Path) -> Recording:
     """Read and validate a recorded CSV (see the module docstring)."""
     file = str(path)
@@ -158,7 +195,7 @@ def read_csv(path: str | Path) -> Recording:
             duplicates = sorted({n for n in names if names.count(n) > 1 and n})
             if duplicates:
                 raise ConfigError(file, duplicates[0], "column appears more than once")
-            wanted = list(REQUIRED_COLUMNS) + [n for n in IMU_COLUMNS if n in names]
+            wanted = list(REQUIRED_COLUMNS) + [n for n in OPTIONAL_COLUMNS if n in names]
             index = [names.index(n) for n in wanted]
             required = [n in REQUIRED_COLUMNS for n in wanted]
             values: list[list[float]] = [[] for _ in wanted]
@@ -183,6 +220,7 @@ def read_csv(path: str | Path) -> Recording:
         raise ConfigError(file, WHOLE_FILE, "no data rows after the header")
     columns = {name: np.array(v, dtype=float) for name, v in zip(wanted, values, strict=True)}
     check_timing(columns["t_s"], file, first_line=2)
+    check_reference(columns, file, first_line=2)
     return Recording(Path(path), columns)
 
 
@@ -202,7 +240,7 @@ def read_flight_log(path: str | Path) -> Recording:
     missing = [name for name in REQUIRED_COLUMNS if name not in names]
     if missing:
         raise ConfigError(file, missing[0], "missing column in the flight log")
-    wanted = list(REQUIRED_COLUMNS) + [n for n in IMU_COLUMNS if n in names]
+    wanted = list(REQUIRED_COLUMNS) + [n for n in OPTIONAL_COLUMNS if n in names]
     columns = {name: np.asarray(v, dtype=float) for name, v in read_log(path, wanted).items()}
     if len(columns["t_s"]) == 0:
         raise ConfigError(file, WHOLE_FILE, "no data rows")
@@ -213,6 +251,7 @@ def read_flight_log(path: str | Path) -> Recording:
                 file, f"{name}[{int(bad[0])}]", "NaN or infinite in a required column"
             )
     check_timing(columns["t_s"], file)
+    check_reference(columns, file)
     return Recording(Path(path), columns)
 
 

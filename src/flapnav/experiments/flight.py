@@ -48,6 +48,10 @@ class Status(enum.StrEnum):
     INTERRUPTED = "interrupted"
 
 
+# a hover mission's time limit beyond its hover: take-off, the REFERENCE hovers, landing
+HOVER_OVERHEAD_S = 16.0
+
+
 @dataclass(frozen=True)
 class FlightOptions:
     """How to fly a world. ``hover_s`` set: a hover mission at the start (take off, hover
@@ -112,14 +116,15 @@ def fly(
     world.write_copy(out_dir / "world.toml")
     plan = mission_plan(world, options)
     mission = Mission(plan)
-    perception = reference = None
+    perception = None
     if options.sense:
         ground, bounds = GroundCalibration.default(), WallBounds.default()
-        perception = Perception(ground, bounds)
-        reference = FlightReference(ground, bounds)
-    software = FlightSoftware(flight_params, mission, perception, reference)
+        perception = Perception(ground, bounds, reference=FlightReference(ground, bounds))
+    software = FlightSoftware(flight_params, mission, perception)
     time_limit = options.time_limit_s or (
-        (options.hover_s + 10.0) if options.hover_s is not None else world.mission.time_limit_s
+        (options.hover_s + HOVER_OVERHEAD_S)
+        if options.hover_s is not None
+        else world.mission.time_limit_s
     )
     status = Status.TIME_LIMIT
     failure: Exception | None = None

@@ -8,7 +8,8 @@ The recording (a CSV from a real robot or a flight's ``log.parquet``,
 blows from for gusts; :func:`~flapnav.flight.events.event_json`), ``sense_currents.png``
 (currents per wingbeat with the thresholds and bounds, events marked) and
 ``sense_clearance.png`` (the continuous clearance estimate). The recording is read and
-checked before anything is written.
+checked before anything is written. A recording with a ``reference_clearance_chords`` column (a
+flight log has one) is referenced to the flying robot on those samples first, as in flight.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from pathlib import Path
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.events import Event, event_json
 from flapnav.flight.perception import Perception, WingbeatRecord
+from flapnav.flight.reference import FlightReference
 from flapnav.logs import write_json_atomic
 from flapnav.recorded import read_recording
 
@@ -47,10 +49,11 @@ def sense(
     recording = read_recording(path)
     ground = ground or GroundCalibration.default()
     bounds = bounds or WallBounds.default()
-    perception = Perception(ground, bounds, record=True)
+    reference = FlightReference(ground, bounds) if recording.has_reference else None
+    perception = Perception(ground, bounds, reference=reference, record=True)
     update = perception.update
-    for t, vl, vr, il, ir in recording.rows():
-        update(t, vl, vr, il, ir)
+    for t, vl, vr, il, ir, known in recording.rows():
+        update(t, vl, vr, il, ir, known)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     events = list(perception.events)

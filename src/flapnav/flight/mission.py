@@ -41,7 +41,7 @@ class Phase(enum.IntEnum):
     LAND = 4
     DONE = 5
     GROUND_SEARCH = 6
-    REFERENCE = 7  # out of ground effect: the far-field current is measured in flight
+    REFERENCE = 7  # over the pad at known clearances: the calibrations referenced in flight
 
 
 @dataclass(frozen=True)
@@ -77,6 +77,7 @@ class Mission:
         self._t_last = 0.0
         self._z_start = 0.0
         self._start_ground_z = 0.0
+        self._t_bottom: float | None = None  # when the REFERENCE descent reached its bottom
         self._hold_xy = np.array(plan.route_m[0], dtype=float)
         self._route = np.array(plan.route_m, dtype=float)
         lengths = np.linalg.norm(np.diff(self._route, axis=0), axis=1)
@@ -160,9 +161,18 @@ class Mission:
                 self._enter(Phase.REFERENCE if plan.sense_ground else Phase.HOVER, t_s)
             return self._reference(self._hold_xy, z, vz=vz)
         if self.phase == Phase.REFERENCE:
-            if tau >= plan.terrain.reference_s:
+            # hover out of ground effect, descend to the clearance over the pad, hover there
+            if tau < plan.terrain.reference_s:
+                return self._reference(self._hold_xy, self.terrain.reference_z(dt, -math.inf))
+            bottom = self._start_ground_z + plan.clearance_m - plan.stroke_plane_offset_m
+            if self._t_bottom is None:
+                z = self.terrain.descend(dt, plan.terrain.search_descent_m_s, bottom)
+                if z <= bottom:
+                    self._t_bottom = t_s
+                return self._reference(self._hold_xy, z, vz=-plan.terrain.search_descent_m_s)
+            if t_s - self._t_bottom >= plan.terrain.reference_s:
                 self._enter(Phase.GROUND_SEARCH, t_s)
-            return self._reference(self._hold_xy, self.terrain.reference_z(dt, -math.inf))
+            return self._reference(self._hold_xy, bottom)
         if self.phase == Phase.GROUND_SEARCH:
             # never below the resting height
             z = self.terrain.descend(dt, plan.terrain.search_descent_m_s, self._z_start)
@@ -202,7 +212,7 @@ class Mission:
         lead_limit = self.along_track_m(position_m[:2]) + plan.max_lead_m
         self.progress_m = min(total, self.progress_m + plan.cruise_speed_m_s * dt, lead_limit)
         self.progress_m = max(self.progress_m, 0.0)
-        avoider.update_offset(dt, self.progress_m)
+        avoider.update_offset(dt, self.progress_m, self.progress_m >= total)
         point, direction = self._point(self.progress_m)
         left = np.array([-direction[1], direction[0]])
         point = point + avoider.offset_m * left
@@ -225,6 +235,23 @@ class Mission:
             np.array([velocity_xy[0], velocity_xy[1], vz]),
             yaw_rad=0.0,  # the robot keeps its heading: wall sensing is body-relative
         )
+
+    def reference_clearance_chords(self, t_s: float) -> float:
+        """The stroke plane's known clearance while the robot references its calibrations
+        (c̄): in the REFERENCE phase's two hovers once settled, over the take-off pad whose
+        height it knows from standing on it, at the estimated height; 0 in the rest of the
+        REFERENCE phase (the climb's transient, the descent between the hovers, whose inflow
+        loads the wings: neither referenced nor sensed); NaN outside it (sensing)."""
+        plan = self.plan
+        if self.phase != Phase.REFERENCE:
+            return math.nan
+        settle, hold = plan.terrain.settle_s, plan.terrain.reference_s
+        in_top = settle <= t_s - self._t_phase < hold
+        in_bottom = self._t_bottom is not None and t_s - self._t_bottom >= settle
+        if not (in_top or in_bottom):
+            return 0.0
+        stroke_plane_z = self._position[2] + plan.stroke_plane_offset_m
+        return (stroke_plane_z - self._start_ground_z) / plan.chord_m
 
     @property
     def phase_start_s(self) -> float:

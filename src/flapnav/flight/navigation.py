@@ -54,7 +54,7 @@ class TerrainParams:
     max_uncertainty_chords: float = 0.5  # readings less certain than this are not used
     confirm_readings: int = 6  # consecutive good readings that confirm the ground
     search_clearance_chords: float = 5.5  # ground search starts out of ground effect
-    reference_s: float = 1.5  # hold there, measuring the far-field current in flight
+    reference_s: float = 1.5  # hold there (far field), then descend to the clearance (reference)
     settle_s: float = 0.5  # of which the first part lets the climb's transient pass
     search_descent_m_s: float = 0.012
     slew_m_s: float = 0.04  # the altitude reference moves no faster than this
@@ -232,8 +232,10 @@ class WallAvoider:
     def retreat_target(self) -> np.ndarray | None:
         return self._retreat_target
 
-    def update_offset(self, dt_s: float, progress_m: float) -> None:
-        """Past the strike point: ease back onto the route."""
-        if progress_m > self._pass_progress_m and self.offset_m != 0.0:
+    def update_offset(self, dt_s: float, progress_m: float, at_route_end: bool = False) -> None:
+        """Past the strike point (or at the route's end, the goal: nothing lies beyond it
+        to pass): ease back onto the route."""
+        passed = progress_m > self._pass_progress_m or at_route_end
+        if passed and self.offset_m != 0.0:
             step = self.params.rejoin_speed_m_s * dt_s
             self.offset_m -= math.copysign(min(step, abs(self.offset_m)), self.offset_m)

@@ -13,10 +13,22 @@ Wingbeats driven outside what the calibrations cover (amplitude or bias more tha
 ``range_margin_v`` beyond their measured ranges) go to no detector at all: extrapolated
 free currents are not trustworthy enough for signals of a few per cent; nor do the first
 ``settle_wingbeats`` (the motors' start-up). :attr:`skipped_wingbeats` counts both.
+
+In flight the stand's calibrations are first referenced to the flying robot
+(:class:`~flapnav.flight.reference.FlightReference`, given as ``reference``): wingbeats the
+caller marks with a known clearance (``reference_clearance_chords``: the mission's
+REFERENCE hovers over the take-off pad) feed the reference and reach no detector (those
+marked 0, the rest of that manoeuvre, reach neither);
+until the reference has a wingbeat nothing is sensed; afterwards every wingbeat is corrected
+by it first. Online the flight software marks them from its mission; offline the recording's
+``reference_clearance_chords`` column does (a flight log has it), so the same wingbeats
+reach the same detectors in the same state. :attr:`sensed` says
+whether the last call fed a wingbeat to the detectors.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from flapnav.flight.calibration import GroundCalibration, WallBounds
@@ -24,6 +36,7 @@ from flapnav.flight.collision import StrikeDetector, strike_like
 from flapnav.flight.events import ClearanceEstimate, Event
 from flapnav.flight.ground import GroundDetector
 from flapnav.flight.gust import GustDetector
+from flapnav.flight.reference import FlightReference
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats, WingbeatTracker
 from flapnav.frames import SensorFrame
 
@@ -46,6 +59,7 @@ class Perception:
         bounds: WallBounds | None = None,
         *,
         tracker: WingbeatTracker | None = None,
+        reference: FlightReference | None = None,
         record: bool = False,
         strike_like_rise: float = 0.5,
         range_margin_v: float = 0.25,
@@ -54,6 +68,8 @@ class Perception:
         ground = ground or GroundCalibration.default()
         bounds = bounds or WallBounds.default()
         self.tracker = tracker or WingbeatTracker()
+        self.reference = reference
+        self.sensed = False
         self.bias_response = ground.bias_response
         self.ground = GroundDetector(ground)
         self.strikes = StrikeDetector(bounds)
@@ -80,21 +96,40 @@ class Perception:
         voltage_right_v: float,
         current_left_a: float,
         current_right_a: float,
+        reference_clearance_chords: float = math.nan,
     ) -> list[Event]:
+        self.sensed = False
         stats = self.tracker.update(
             t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a
         )
         if stats is None:
             return []
+        reference = self.reference
+        if reference is not None:
+            if reference_clearance_chords > 0.0:
+                bias = self.bias_response  # referenced as the detectors see it: bias-corrected
+                reference.add(
+                    stats if bias is None else bias.correct(stats), reference_clearance_chords
+                )
+                return []
+            if reference_clearance_chords == 0.0:
+                return []
+            if reference.wingbeats == 0:
+                return []
+            stats = reference.correct(stats)
+        self.sensed = True
         return self.update_wingbeat(stats)
 
-    def update_frame(self, frame: SensorFrame) -> list[Event]:
+    def update_frame(
+        self, frame: SensorFrame, reference_clearance_chords: float = math.nan
+    ) -> list[Event]:
         return self.update(
             frame.t_s,
             frame.voltage_left_v,
             frame.voltage_right_v,
             frame.current_left_a,
             frame.current_right_a,
+            reference_clearance_chords,
         )
 
     def calibrated(self, stats: WingbeatStats) -> bool:

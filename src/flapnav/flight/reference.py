@@ -1,15 +1,31 @@
 """In-flight referencing of the stand's calibrations.
 
-The calibrations are measured on the test stand, where the torso is fixed. In free flight
-the body rocks with every stroke, which changes the wing loading — little in the cycle mean
-(≈ 1 %) but a lot in how it splits between the half-strokes: the backward half-stroke draws
-noticeably more than on the stand, as much as a strike would. So before it senses anything,
-the robot hovers once out of ground effect and away from walls (the mission's REFERENCE
-hold) and measures, per wing, its cycle-mean current against the stand's far-field value at
-the same drive amplitude, and each half-stroke's mean against the stand's free half-stroke
-current scaled to far field — both on bias-corrected statistics, as the detectors see them.
-From then on every wingbeat's statistics are rescaled by these ratios before the detectors
-see them: the stand's thresholds then apply to the flying robot.
+The calibrations are measured on the test stand, with the nominal robot and the torso fixed.
+In free flight the body rocks with every stroke, which changes the wing loading — little in
+the cycle mean (≈ 1 %) but a lot in how it splits between the half-strokes: the backward
+half-stroke draws noticeably more than on the stand, as much as a strike would. And a robot
+is never the nominal one: a softer spring, a heavier wing or a shifted stroke mid-point move
+the drive off resonance, which scales the current and deepens or flattens its ground-effect
+dip (seen in randomised flights: read against the nominal curve, the same 3.3 c̄ gave
+estimates from 2.7 to 4.8 c̄).
+
+So before it senses anything the robot references itself at clearances it knows. It took off
+from a pad it stood on, so the pad's height is known, and the motion capture gives its own
+height: the mission hovers out of ground effect, then descends slowly to the mission clearance
+above the pad, and marks those wingbeats with the clearance (chords). Per wing, the
+cycle-mean current i at a known clearance h and the wingbeat's amplitude V is modelled as
+
+    i = s · (c_far(V) − k · (c_far(V) − c(h, V)))
+
+with c the stand's calibrated curve (``GroundCalibration``): s scales the current, k the
+ground-effect depth. (s, s·k) is a linear least-squares fit over the marked wingbeats, with
+a weak prior k = 1 (worth ``prior_wingbeats`` wingbeats at 3.3 c̄) so that a reference made
+far from the ground alone gives k = 1. Each half-stroke's mean gets its own scale against
+the stand's free half-stroke current at that clearance (the wall calibration was made at
+3.3 c̄; its free currents follow the cycle-mean curve). From then on every wingbeat is
+corrected into what the stand would have measured: the cycle mean to
+c_far − (c_far − i/s)/k, the half-strokes by their scales. The stand's thresholds then
+apply to the flying robot.
 """
 
 from __future__ import annotations
@@ -22,37 +38,58 @@ from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 
 FIT_CLEARANCE_CHORDS = 3.3  # where the wall calibration's free currents were measured
+MIN_DEPTH_GAIN, MAX_DEPTH_GAIN = 0.25, 4.0  # a fit outside these is not a robot's
 
 
 class FlightReference:
-    """Accumulates the reference hold's wingbeats; then corrects wingbeat statistics."""
+    """Accumulates the reference wingbeats (known clearances); then corrects wingbeats."""
 
-    def __init__(self, ground: GroundCalibration, bounds: WallBounds) -> None:
+    def __init__(
+        self, ground: GroundCalibration, bounds: WallBounds, prior_wingbeats: float = 1.0
+    ) -> None:
         self.ground = ground
         self.bounds = bounds
         self._far = max(ground.clearances_chords)
-        # per wing: Σ flight cycle mean, Σ stand far-field; per wing and half: Σ flight half
-        # mean, Σ stand half mean (stand share × stand far-field)
-        self._sums = np.zeros((2, 2))
+        self._prior = prior_wingbeats
+        # per wing: normal equations of i = a·c_far − b·(c_far − c(h)) (a = s, b = s·k)
+        self._normal = np.zeros((2, 2, 2))
+        self._rhs = np.zeros((2, 2))
+        self._depth_sum = np.zeros(2)
+        # per wing and half: Σ flight half mean, Σ stand free half mean at that clearance
         self._half_sums = np.zeros((2, 2, 2))
         self.wingbeats = 0
         self.cycle_scale = np.ones(2)
+        self.depth_gain = np.ones(2)
         self.half_scale = np.ones((2, 2))
 
-    def add(self, stats: WingbeatStats) -> None:
-        """One wingbeat of the reference hold."""
+    def add(self, stats: WingbeatStats, clearance_chords: float) -> None:
+        """One reference wingbeat, flown with the stroke plane ``clearance_chords`` up."""
+        h = min(max(clearance_chords, min(self.ground.clearances_chords)), self._far)
         for w, wing in enumerate(Wing):
             s = stats.wing(wing)
-            far = self.ground.current_at_a(wing, s.amplitude_v, self._far)
-            self._sums[w] += (s.mean_current_a, far)
-            # the wall calibration's free half-stroke currents were measured at 3.3 c̄:
-            # scaled to far field like the cycle mean
-            at_fit = self.ground.current_at_a(wing, s.amplitude_v, FIT_CLEARANCE_CHORDS)
-            for h, half in enumerate(HalfStroke):
-                free = self.bounds.half(wing, half).free_at_a(s.amplitude_v)
-                self._half_sums[w, h] += (s.half(half).mean_current_a, free * far / at_fit)
+            volts = s.amplitude_v
+            far = self.ground.current_at_a(wing, volts, self._far)
+            here = self.ground.current_at_a(wing, volts, h)
+            x = np.array([far, -(far - here)])
+            self._normal[w] += np.outer(x, x)
+            self._rhs[w] += x * s.mean_current_a
+            at_fit = self.ground.current_at_a(wing, volts, FIT_CLEARANCE_CHORDS)
+            self._depth_sum[w] += far - at_fit
+            for k, half in enumerate(HalfStroke):
+                free = self.bounds.half(wing, half).free_at_a(volts) * here / at_fit
+                self._half_sums[w, k] += (s.half(half).mean_current_a, free)
         self.wingbeats += 1
-        self.cycle_scale = self._sums[:, 0] / self._sums[:, 1]
+        self._solve()
+
+    def _solve(self) -> None:
+        for w in range(2):
+            # the prior b = a (k = 1), weighted as prior_wingbeats wingbeats at 3.3 c̄
+            depth = self._depth_sum[w] / self.wingbeats
+            weight = self._prior * depth * depth
+            prior = weight * np.array([[1.0, -1.0], [-1.0, 1.0]])
+            a, b = np.linalg.solve(self._normal[w] + prior, self._rhs[w])
+            self.cycle_scale[w] = a
+            self.depth_gain[w] = min(max(b / a, MIN_DEPTH_GAIN), MAX_DEPTH_GAIN)
         self.half_scale = self._half_sums[:, :, 0] / self._half_sums[:, :, 1]
 
     def correct(self, stats: WingbeatStats) -> WingbeatStats:
@@ -61,18 +98,20 @@ class FlightReference:
         for w, wing in enumerate(Wing):
             s = stats.wing(wing)
             halves = {}
-            for h, half in enumerate(HalfStroke):
+            for k, half in enumerate(HalfStroke):
                 part = s.half(half)
-                k = self.half_scale[w, h]
+                scale = self.half_scale[w, k]
                 halves[half] = replace(
                     part,
-                    mean_current_a=part.mean_current_a / k,
-                    peak_current_a=part.peak_current_a / k,
+                    mean_current_a=part.mean_current_a / scale,
+                    peak_current_a=part.peak_current_a / scale,
                 )
+            far = self.ground.current_at_a(wing, s.amplitude_v, self._far)
+            mean = far - (far - s.mean_current_a / self.cycle_scale[w]) / self.depth_gain[w]
             wings.append(
                 replace(
                     s,
-                    mean_current_a=s.mean_current_a / self.cycle_scale[w],
+                    mean_current_a=mean,
                     forward=halves[HalfStroke.FORWARD],
                     backward=halves[HalfStroke.BACKWARD],
                 )

@@ -19,7 +19,6 @@ from flapnav.flight.filters import wingbeat_rejection
 from flapnav.flight.mission import Mission, Phase
 from flapnav.flight.navigation import Obstacle
 from flapnav.flight.perception import Perception
-from flapnav.flight.reference import FlightReference
 from flapnav.flight.waveform import WingKinematics, wing_voltages
 from flapnav.frames import MotorCommand, SensorFrame
 
@@ -51,7 +50,10 @@ FLIGHT_COLUMNS = (
     "event_collision",
     "event_ground",
     "event_gust",
+    "reference_clearance_chords",
 )
+
+REFERENCE_MAX_STD_M = 0.001  # the estimated height is a known clearance while this certain
 
 _COL = {name: i for i, name in enumerate(FLIGHT_COLUMNS)}
 _EVENTS = slice(_COL["event_collision"], _COL["event_gust"] + 1)
@@ -65,12 +67,10 @@ class FlightSoftware:
         params: FlightParams,
         mission: Mission,
         perception: Perception | None = None,
-        flight_reference: FlightReference | None = None,
     ) -> None:
         self.params = params
         self.mission = mission
         self.perception = perception
-        self.flight_reference = flight_reference
         self.events: list[Event] = []
         self.obstacles: list[Obstacle] = []
         self._last_estimate = None
@@ -128,21 +128,17 @@ class FlightSoftware:
     def _perceive(self, frame: SensorFrame) -> None:
         """Feed perception; hand its wingbeat reports and events to the mission.
 
-        Wingbeats of the mission's REFERENCE hold calibrate the in-flight reference; before
-        it, nothing is sensed; after it, every wingbeat is corrected by it first."""
-        stats = self.perception.tracker.update_frame(frame)
-        if stats is None:
+        Wingbeats the mission flies at a known clearance (its REFERENCE hover and descent)
+        calibrate the in-flight reference (logged as ``reference_clearance_chords``, so that
+        a replay of the log does the same); before it, nothing is sensed; after it, every
+        wingbeat is corrected by it first."""
+        known = self.mission.reference_clearance_chords(frame.t_s)
+        if known > 0.0 and self.estimator.position_std_m(frame.t_s) > REFERENCE_MAX_STD_M:
+            known = 0.0  # a height not known to a small fraction of a chord: not used
+        self.row[_COL["reference_clearance_chords"]] = known
+        events = self.perception.update_frame(frame, known)
+        if not self.perception.sensed:
             return
-        phase = self.mission.phase
-        if phase == Phase.REFERENCE:
-            settled = frame.t_s - self.mission.phase_start_s >= self.mission.plan.terrain.settle_s
-            if settled:  # referenced as the detectors will see it: bias-corrected
-                bias = self.perception.bias_response
-                self.flight_reference.add(stats if bias is None else bias.correct(stats))
-            return
-        if self.flight_reference.wingbeats == 0:
-            return
-        events = self.perception.update_wingbeat(self.flight_reference.correct(stats))
         estimate = self.perception.ground.estimate
         # the detector keeps its last estimate through wingbeats it could not read (strike-
         # like, out of range): only a fresh one is news for the terrain follower
