@@ -11,9 +11,9 @@ from flapnav.world import load_world, surface_height_below
 
 @pytest.mark.xfail(
     strict=True,
-    reason="open (issue 4/5): the ramp's leading edge loads the forward sweep first, a "
-    "lopsided rise the strike detector's 2-in-40 confirmation takes for strikes; the "
-    "retreats they cause put the terrain map at 1.8 cm RMSE",
+    reason="open (issue 4/5): on the 20-degree ramp the landing ring's front edge meets the "
+    "surface ahead (about 110 ring contacts, seed 0); the jolts raise lopsided half-stroke "
+    "currents that confirm as false strikes, and the retreats put the map at 2.1 cm RMSE",
 )
 def test_terrain_ramp_is_followed_and_mapped_within_a_centimetre(tmp_path):
     world = load_world("terrain")
