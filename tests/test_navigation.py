@@ -8,7 +8,12 @@ from flapnav.experiments.mapping import merge_maps, obstacle_contours
 from flapnav.experiments.scoring import obstacle_errors_m, terrain_errors_m
 from flapnav.flight.events import ClearanceEstimate, ClearanceState, CollisionEvent, Direction
 from flapnav.flight.mission import Mission, MissionPlan, Phase
-from flapnav.flight.navigation import TerrainFollower, TerrainParams, WallAvoider
+from flapnav.flight.navigation import (
+    TerrainFollower,
+    TerrainParams,
+    WallAvoider,
+    resolve_direction,
+)
 from flapnav.flight.wingbeat import HalfStroke
 from flapnav.world import parse_world
 
@@ -102,6 +107,46 @@ def test_side_strike_shifts_away_from_the_struck_side(direction, sign):
     assert np.sign(avoider.offset_m) == sign
 
 
+def test_sweep_of_a_strike_is_resolved_by_the_motion():
+    forward, sideways = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    # moving along body x: what it runs into is ahead, whichever sweep the currents said
+    assert resolve_direction(Direction.BACK_LEFT, forward, False) is Direction.FRONT_LEFT
+    assert resolve_direction(Direction.BACK, forward, False) is Direction.FRONT
+    assert resolve_direction(Direction.FRONT_RIGHT, -forward, False) is Direction.BACK_RIGHT
+    # retreating, or moving along body y: the sensed direction stands
+    assert resolve_direction(Direction.BACK_LEFT, forward, True) is Direction.BACK_LEFT
+    assert resolve_direction(Direction.BACK_LEFT, sideways, False) is Direction.BACK_LEFT
+
+
+def test_an_obstacle_across_the_path_is_gone_round_one_way_whichever_wing_touches():
+    avoider = WallAvoider()
+    travel = np.array([1.0, 0.0])
+    position = np.array([-0.08, 0.0, 0.05])
+    offsets = []
+    for k, direction in enumerate(
+        [Direction.FRONT_LEFT, Direction.FRONT_RIGHT, Direction.BACK_LEFT, Direction.FRONT]
+    ):
+        avoider.on_collision(strike(direction, 5.0 + 3 * k), position, travel, 0.27)
+        offsets.append(avoider.offset_m)
+    # the first strike (left wing) sends it right; every later one further right
+    assert offsets == pytest.approx([-0.08, -0.16, -0.24, -0.32])
+    # at the largest offset it tries the other way
+    avoider.on_collision(strike(Direction.FRONT, 20.0), position, travel, 0.27)
+    avoider.on_collision(strike(Direction.FRONT, 23.0), position, travel, 0.27)
+    assert avoider.offset_m == pytest.approx(-0.40 + 0.08)
+
+
+def test_an_offset_taken_near_the_goal_is_given_back_at_the_goal():
+    avoider = WallAvoider()
+    avoider.on_collision(strike(Direction.FRONT), np.zeros(3), np.array([1.0, 0.0]), 0.65)
+    for _ in range(20):
+        avoider.update_offset(1.0, 0.70, at_route_end=False)
+    assert avoider.offset_m != 0.0  # the strike point is not passed yet
+    for _ in range(20):
+        avoider.update_offset(1.0, 0.70, at_route_end=True)
+    assert avoider.offset_m == 0.0
+
+
 def plan(**kw):
     base = dict(
         route_m=((0.0, 0.0), (0.3, 0.0)),
@@ -115,22 +160,28 @@ def plan(**kw):
     return MissionPlan(**base)
 
 
-def test_ground_search_climbs_out_of_ground_effect_then_descends_until_confirmed():
-    mission = Mission(plan(sense_ground=True))
-    z0 = 0.0215
+def test_ground_search_climbs_out_of_ground_effect_then_descends_and_holds_until_confirmed():
+    p = plan(sense_ground=True)
+    mission = Mission(p)
+    z0 = 0.0215  # resting: the pad is at z0 + offset − rest stroke-plane height
+    pad = z0 + p.stroke_plane_offset_m - p.rest_stroke_plane_m
+    bottom = pad + p.clearance_m - p.stroke_plane_offset_m
     t, z = 0.0, z0
-    phases = []
+    phases, search_z = [], []
     for _ in range(8000):
         ref = mission.update(t, np.array([0.0, 0.0, z]))
         z = ref.position_m[2]
         phases.append(mission.phase)
         t += 0.002
-        if mission.phase == Phase.GROUND_SEARCH and z < 0.06:
-            clearance = (z + 0.019) / CHORD
-            for _ in range(6):
-                mission.on_wingbeat(estimate(clearance))
+        if mission.phase == Phase.GROUND_SEARCH:
+            search_z.append(z)
+            if len(search_z) > 500:  # a second without readings first: it only holds
+                clearance = (z + p.stroke_plane_offset_m - pad) / CHORD
+                for _ in range(6):
+                    mission.on_wingbeat(estimate(clearance))
     assert Phase.REFERENCE in phases and Phase.GROUND_SEARCH in phases
     assert phases.index(Phase.REFERENCE) < phases.index(Phase.GROUND_SEARCH)
+    assert np.allclose(search_z, bottom, atol=1e-9)  # held at the clearance over the pad
     assert mission.phase in (Phase.HOVER, Phase.ROUTE)
     assert mission.terrain.confirmed
 

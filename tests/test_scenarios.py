@@ -34,3 +34,27 @@ def test_gust_scenario_senses_ground_and_raises_no_collision(tmp_path):
     assert result.status == Status.REACHED_GOAL
     assert result.metrics["collisions_detected"] == 0
     assert result.metrics["terrain_rmse_m"] < 0.01
+
+
+def test_wall_is_felt_and_gone_round(tmp_path):
+    result = fly(load_world("wall"), tmp_path, FlightOptions(seed=0, sense=True))
+    assert result.status == Status.REACHED_GOAL
+    m = result.metrics
+    assert m["collisions_detected"] >= 2  # it had to feel the 0.61 m wall to get round it
+    assert m["flight_time_s"] < 50.0
+    obstacles = json.loads((tmp_path / "map.json").read_text())["obstacles"]
+    # the wall's face is at x = -0.01: the strike points lie in front of it, near it
+    xs = np.array([o["x"] for o in obstacles])
+    assert np.all(xs < 0.02) and np.median(xs) > -0.12
+
+
+@pytest.mark.parametrize("name", ["corridor", "stairs"])
+def test_corridor_and_stairs_are_flown_without_touching_and_mapped(tmp_path, name):
+    world = load_world(name)
+    result = fly(world, tmp_path, FlightOptions(seed=0, sense=True))
+    assert result.status == Status.REACHED_GOAL
+    assert result.metrics["collisions_true"] == 0
+    assert result.metrics["collisions_detected"] == 0
+    assert result.metrics["terrain_rmse_m"] < 0.005
+    terrain = np.array(json.loads((tmp_path / "map.json").read_text())["terrain"])
+    assert terrain[:, 2].max() > 0.01  # the raised terrain (platform, steps) is in the map

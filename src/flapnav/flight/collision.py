@@ -155,6 +155,8 @@ class StrikeDetector:
         self._quiet = dict.fromkeys(Wing, 0)
         self._active = dict.fromkeys(Wing, False)
         self._strength = {pair: 0.0 for pair in PAIRS}
+        self._window = window_wingbeats
+        self._hit_times: dict[tuple[Wing, HalfStroke], deque] = {pair: deque() for pair in PAIRS}
         self._sensed = {pair: HalfStroke.FORWARD for pair in PAIRS}
         self.last_rises: dict[tuple[Wing, HalfStroke], float] = {}
 
@@ -182,8 +184,12 @@ class StrikeDetector:
         for pair in PAIRS:
             hit = pair in struck and not self._active[pair[0]]  # an episode spends its hits
             self._hits[pair].append(hit)
+            times = self._hit_times[pair]
+            while times and times[0][0] <= stats.index - self._window:
+                times.popleft()
             if hit:
                 self._strength[pair] = max(self._strength[pair], struck[pair])
+                times.append((stats.index, stats.t_s))
         for wing in Wing:
             if any((wing, s) in struck for s in HalfStroke):
                 self._quiet[wing] = 0
@@ -213,9 +219,12 @@ class StrikeDetector:
             wings = frozenset(ready)
             pairs = [(w, sweep) for w in wings]
             strongest = max(pairs, key=lambda p: self._strength[p])
+            first = [self._hit_times[p][0][1] for p in pairs if self._hit_times[p]]
+            impact = min(first) if first else stats.t_s
             for wing in wings:
                 self._active[wing] = True
                 self._hits[wing, sweep].clear()  # these hits are spent on this event
+                self._hit_times[wing, sweep].clear()
             events.append(
                 CollisionEvent(
                     stats.t_s,
@@ -223,6 +232,7 @@ class StrikeDetector:
                     self._strength[strongest],
                     self._sensed[strongest],
                     stats.index,
+                    impact,
                 )
             )
         return events

@@ -80,13 +80,17 @@ class WindSide(enum.Enum):
 @dataclass(frozen=True, slots=True)
 class CollisionEvent:
     """A confirmed wing strike. ``strength``: the largest rise over the detection bound (1 =
-    at the bound); ``half_stroke``: the half-stroke whose current rose (see collision.py)."""
+    at the bound); ``half_stroke``: the half-stroke whose current rose (see collision.py);
+    ``impact_t_s``: the end of the first wingbeat that counted toward the confirmation, the
+    likeliest moment of contact (confirmation comes later, when the robot may have bounced
+    away and the wingbeats after an impact load the half-strokes too)."""
 
     t_s: float
     direction: Direction
     strength: float
     half_stroke: HalfStroke
     wingbeat: int
+    impact_t_s: float | None = None
 
     kind = EventKind.COLLISION
 
@@ -167,6 +171,7 @@ def event_json(event: Event) -> dict[str, Any]:
             direction=event.direction.value,
             half_stroke=event.half_stroke.value,
             strength=_round(event.strength, 3),
+            impact_t=None if event.impact_t_s is None else _round(event.impact_t_s, 4),
             wingbeat=event.wingbeat,
         )
     elif isinstance(event, GroundEvent):

@@ -2,8 +2,9 @@
 
 It produces the controller's `Reference` from the estimate, and composes the navigation
 behaviours (`flapnav.flight.navigation`): with ``sense_ground`` the altitude comes from the
-terrain follower (ground search first: climb out of ground effect, descend until the ground
-is confirmed), otherwise from the height the robot rested at (flat world); with
+terrain follower (first the REFERENCE manoeuvre over the pad — hover out of ground effect,
+descend to the clearance, hover — then the ground search: hold until the ground is
+confirmed), otherwise from the height the robot rested at (flat world); with
 ``avoid_walls`` confirmed strikes make the wall avoider retreat and shift the route.
 
 Heights: the robot knows its own geometry — the stroke plane's height above its body origin
@@ -13,6 +14,8 @@ mission's clearance above the ground.
 
 from __future__ import annotations
 
+import bisect
+import collections
 import enum
 import itertools
 import math
@@ -88,6 +91,8 @@ class Mission:
         self.terrain = TerrainFollower(plan.terrain, plan.chord_m)
         self.avoider = WallAvoider(plan.avoid)
         self._position = np.zeros(3)
+        # the last second or so of estimated positions, for placing strikes at their impact
+        self._track: collections.deque[tuple[float, np.ndarray]] = collections.deque(maxlen=800)
 
     # --- perception's reports -------------------------------------------------------------
     def on_wingbeat(self, estimate: ClearanceEstimate | None) -> None:
@@ -100,7 +105,13 @@ class Mission:
         if not self.plan.avoid_walls or self.phase not in (Phase.ROUTE, Phase.HOVER):
             return None
         _, travel = self._point(self.progress_m)
-        return self.avoider.on_collision(event, self._position, travel, self.progress_m)
+        at = self._position
+        if event.impact_t_s is not None and self._track:
+            # where the robot was at the impact, not where it has bounced to since
+            times = [t for t, _ in self._track]
+            k = min(bisect.bisect_right(times, event.impact_t_s), len(times) - 1)
+            at = self._track[k][1]
+        return self.avoider.on_collision(event, at, travel, self.progress_m)
 
     # --- geometry -------------------------------------------------------------------------
     def _point(self, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -136,6 +147,7 @@ class Mission:
         dt = max(0.0, t_s - self._t_last)
         self._t_last = t_s
         self._position = np.asarray(position_m, dtype=float).copy()
+        self._track.append((t_s, self._position))
         if self.phase == Phase.WAIT:
             self._z_start = float(position_m[2])
             self._start_ground_z = (
@@ -166,20 +178,22 @@ class Mission:
                 return self._reference(self._hold_xy, self.terrain.reference_z(dt, -math.inf))
             bottom = self._start_ground_z + plan.clearance_m - plan.stroke_plane_offset_m
             if self._t_bottom is None:
-                z = self.terrain.descend(dt, plan.terrain.search_descent_m_s, bottom)
+                z = self.terrain.descend(dt, plan.terrain.reference_descent_m_s, bottom)
                 if z <= bottom:
                     self._t_bottom = t_s
-                return self._reference(self._hold_xy, z, vz=-plan.terrain.search_descent_m_s)
+                return self._reference(self._hold_xy, z, vz=-plan.terrain.reference_descent_m_s)
             if t_s - self._t_bottom >= plan.terrain.reference_s:
                 self._enter(Phase.GROUND_SEARCH, t_s)
             return self._reference(self._hold_xy, bottom)
         if self.phase == Phase.GROUND_SEARCH:
-            # never below the resting height
-            z = self.terrain.descend(dt, plan.terrain.search_descent_m_s, self._z_start)
+            # the REFERENCE descent brought the robot to the clearance over the pad: hold
+            # there until the ground detector confirms the ground (descending further would
+            # take it below the current curve's minimum, where readings are ambiguous)
+            z = self.terrain.reference_z(dt, -math.inf)
             if self.terrain.confirmed:
                 self.terrain.reset_reference(z)
                 self._enter(Phase.HOVER, t_s)
-            return self._reference(self._hold_xy, z, vz=-plan.terrain.search_descent_m_s)
+            return self._reference(self._hold_xy, z)
         if self.phase == Phase.HOVER:
             if tau >= plan.hover_s:
                 self._enter(Phase.ROUTE, t_s)

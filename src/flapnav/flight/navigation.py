@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flapnav.flight.events import ClearanceEstimate, ClearanceState, CollisionEvent, Direction
+from flapnav.flight.wingbeat import HalfStroke
 
 # Where a strike most likely was, from the body origin (body frame, m): the struck wing's
 # reach in the sensed sweep (a wing of 70 mm from a 14 mm shoulder stopped near 60° of its
@@ -38,6 +39,23 @@ STRIKE_REACH_M: dict[Direction, tuple[float, float]] = {
     Direction.FRONT_RIGHT: (0.060, -0.050),
     Direction.BACK_RIGHT: (-0.060, -0.050),
 }
+
+
+def resolve_direction(direction: Direction, travel: np.ndarray, retreating: bool) -> Direction:
+    """The sensed direction with its sweep (fore/aft) part set by the motion.
+
+    Which wing was struck is sure (one motor each); which sweep is not: in flight an impact
+    rocks and turns the body for a second, and those wingbeats load the other sweep as much
+    as the impact loaded its own (over six wall flights a wall dead ahead read ``back*`` in
+    three events of four). A robot moving along its route with a body-x component runs into
+    what is ahead of it, so the sweep is the one facing the travel; while it retreats, or
+    when it moves sideways in the body frame (a route leg along body y), the sensed sweep is
+    kept."""
+    along = float(travel[0])
+    if retreating or abs(along) < 0.3:
+        return direction
+    sweep = HalfStroke.FORWARD if along > 0 else HalfStroke.BACKWARD
+    return Direction.of(direction.wings, sweep)
 
 
 def direction_vector(direction: Direction) -> np.ndarray:
@@ -56,7 +74,7 @@ class TerrainParams:
     search_clearance_chords: float = 5.5  # ground search starts out of ground effect
     reference_s: float = 1.5  # hold there (far field), then descend to the clearance (reference)
     settle_s: float = 0.5  # of which the first part lets the climb's transient pass
-    search_descent_m_s: float = 0.012
+    reference_descent_m_s: float = 0.012
     slew_m_s: float = 0.04  # the altitude reference moves no faster than this
     push_fraction: float = 0.5  # how far a too-high / too-low reading moves the belief
 
@@ -190,38 +208,41 @@ class WallAvoider:
         travel: np.ndarray,
         progress_m: float,
     ) -> Obstacle:
-        """Record the strike and start the avoidance manoeuvre."""
-        reach = STRIKE_REACH_M[event.direction]
+        """Record the strike and start the avoidance manoeuvre.
+
+        The direction is first resolved against the motion (:func:`resolve_direction`).
+        The sideways shift goes away from a struck side when the robot is on its route, and
+        once it has shifted it keeps going the same way round (an obstacle across the path
+        touches either wing as the robot slides along it) until the largest offset, then
+        tries the other side."""
+        direction = resolve_direction(event.direction, travel, self.retreating(event.t_s))
+        reach = STRIKE_REACH_M[direction]
         obstacle = Obstacle(
             event.t_s,
             float(position_m[0] + reach[0]),
             float(position_m[1] + reach[1]),
             float(position_m[2]),
-            event.direction,
+            direction,
         )
         self.obstacles.append(obstacle)
         if event.t_s - self._last_strike_s < self.params.min_interval_s:
             return obstacle
         self._last_strike_s = event.t_s
-        toward = direction_vector(event.direction)
+        toward = direction_vector(direction)
         self._retreat_target = position_m[:2] - self.params.retreat_m * toward
         self._retreat_until_s = event.t_s + self.params.retreat_s
         left = np.array([-travel[1], travel[0]])
         lateral = float(toward @ left)  # > 0: the obstacle is to the left of travel
-        if abs(lateral) > 0.3:
-            side = -math.copysign(1.0, lateral)
-            self._preferred_side = side
+        limit = self.params.max_offset_m
+        if self.offset_m == 0.0:
+            if abs(lateral) > 0.3:
+                self._preferred_side = -math.copysign(1.0, lateral)
+        elif abs(self.offset_m) >= limit - 1e-9:
+            self._preferred_side = -math.copysign(1.0, self.offset_m)  # no way round there
         else:
-            side = self._preferred_side
-            if self.offset_m * side < 0:  # struck head-on again after shifting: other side
-                side = -side
-        self.offset_m = float(
-            np.clip(
-                self.offset_m + side * self.params.shift_m,
-                -self.params.max_offset_m,
-                self.params.max_offset_m,
-            )
-        )
+            self._preferred_side = math.copysign(1.0, self.offset_m)
+        side = self._preferred_side
+        self.offset_m = float(np.clip(self.offset_m + side * self.params.shift_m, -limit, limit))
         self._pass_progress_m = progress_m + float(toward @ travel) * 0.065
         self._pass_progress_m += self.params.pass_margin_m
         return obstacle
