@@ -175,7 +175,7 @@ def test_ground_search_climbs_out_of_ground_effect_then_descends_and_holds_until
         t += 0.002
         if mission.phase == Phase.GROUND_SEARCH:
             search_z.append(z)
-            if len(search_z) > 500:  # a second without readings first: it only holds
+            if 500 < len(search_z) < 1000:  # a second without readings first: it only holds
                 clearance = (z + p.stroke_plane_offset_m - pad) / CHORD
                 for _ in range(6):
                     mission.on_wingbeat(estimate(clearance))
@@ -226,3 +226,20 @@ def test_strike_points_outline_the_wall_and_maps_merge():
         ]
     )
     assert merged["flights"] == 2 and len(merged["terrain"]) == 2 and len(merged["obstacles"]) == 2
+
+
+def test_ground_search_without_a_usable_reading_takes_the_known_pad_after_its_timeout():
+    p = plan(sense_ground=True)
+    mission = Mission(p)
+    z0 = 0.0215
+    t, z, entered = 0.0, z0, None
+    for _ in range(10000):
+        z = mission.update(t, np.array([0.0, 0.0, z])).position_m[2]
+        if mission.phase == Phase.GROUND_SEARCH and entered is None:
+            entered = t
+        if mission.phase in (Phase.HOVER, Phase.ROUTE):
+            break
+        t += 0.002
+    assert entered is not None and mission.phase in (Phase.HOVER, Phase.ROUTE)
+    assert t - entered == pytest.approx(p.terrain.search_timeout_s, abs=0.01)
+    assert mission.ground_z() == pytest.approx(z0 + p.stroke_plane_offset_m - p.rest_stroke_plane_m)

@@ -188,8 +188,11 @@ class Mission:
         if self.phase == Phase.GROUND_SEARCH:
             # the REFERENCE descent brought the robot to the clearance over the pad: hold
             # there until the ground detector confirms the ground (descending further would
-            # take it below the current curve's minimum, where readings are ambiguous)
+            # take it below the current curve's minimum, where readings are ambiguous), or
+            # for at most search_timeout_s, then take the pad's known height
             z = self.terrain.reference_z(dt, -math.inf)
+            if not self.terrain.confirmed and tau >= plan.terrain.search_timeout_s:
+                self.terrain.assume_ground(self._start_ground_z)
             if self.terrain.confirmed:
                 self.terrain.reset_reference(z)
                 self._enter(Phase.HOVER, t_s)

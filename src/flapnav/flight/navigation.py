@@ -75,6 +75,7 @@ class TerrainParams:
     reference_s: float = 1.5  # hold there (far field), then descend to the clearance (reference)
     settle_s: float = 0.5  # of which the first part lets the climb's transient pass
     reference_descent_m_s: float = 0.012
+    search_timeout_s: float = 3.0  # no confirmation by then: the ground is the known pad
     slew_m_s: float = 0.04  # the altitude reference moves no faster than this
     push_fraction: float = 0.5  # how far a too-high / too-low reading moves the belief
 
@@ -161,6 +162,13 @@ class TerrainFollower:
         assert self._z_ref is not None, "reset_reference first"
         self._z_ref = max(lowest_z, self._z_ref - rate_m_s * dt_s)
         return self._z_ref
+
+    def assume_ground(self, ground_z_m: float) -> None:
+        """Take a ground height known otherwise (the take-off pad) as confirmed, when the
+        readings did not confirm one (they may be ambiguous or too uncertain here)."""
+        if self.ground_z is None:
+            self.ground_z = ground_z_m
+        self.confirmed = True
 
     def reset_reference(self, z_m: float) -> None:
         self._z_ref = z_m
