@@ -186,6 +186,25 @@ def _bad_cases() -> list[tuple[str, list[str], dict[str, str], tuple[str, ...]]]
             ("w.toml", "flor", "unknown key"),
         ),
         (
+            "calibrate-one-voltage",
+            ["calibrate", "ground", "--voltages", "10", "--out", "{tmp}/out"],
+            {},
+            ("--voltages", "two voltages"),
+        ),
+        (
+            "calibrate-wall-one-voltage",
+            ["calibrate", "wall", "--voltages", "12", "12", "--out", "{tmp}/out"],
+            {},
+            ("--voltages", "two voltages"),
+        ),
+        ("video-zero-fps", ["video", "{tmp}", "--fps", "0", "--out", "{tmp}/out"], {}, ("--fps",)),
+        (
+            "video-negative-width",
+            ["video", "{tmp}", "--width", "-5", "--out", "{tmp}/out"],
+            {},
+            ("--width", "16 pixels"),
+        ),
+        (
             "export-bad-params",
             ["export-mjcf", "hover", *export, "--params", "{tmp}/p.toml"],
             {"p.toml": "[wing]\nlength_m = true\n"},

@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from flapnav import __version__
+from flapnav.config import ConfigError
 from flapnav.experiments.executor import Task, run_tasks
 from flapnav.flight.calibration import (
     DEFAULT_BAND_CHORDS,
@@ -564,9 +565,18 @@ def _voltage(text: str) -> float:
     return value
 
 
+def _two_voltages(voltages: Sequence[float] | None) -> None:
+    """A calibration interpolates between voltages: the command line must give two or more."""
+    if voltages is not None and len(set(voltages)) < 2:
+        raise ConfigError(
+            "command line", "--voltages", f"needs at least two voltages, got {list(voltages)}"
+        )
+
+
 def _cmd_ground(args: argparse.Namespace) -> int:
     from flapnav.params import load_params
 
+    _two_voltages(args.voltages)
     params = load_params(args.params)
     sweep = calibrate_ground(
         args.out, args.workers, args.seed, voltages_v=args.voltages, params=params
@@ -589,6 +599,7 @@ def _cmd_ground(args: argparse.Namespace) -> int:
 def _cmd_wall(args: argparse.Namespace) -> int:
     from flapnav.params import load_params
 
+    _two_voltages(args.voltages)
     params = load_params(args.params)
     wall = calibrate_wall(
         args.out, args.workers, args.seed, voltages_v=args.voltages, params=params

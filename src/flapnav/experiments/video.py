@@ -267,8 +267,11 @@ def _markers(flight_map: dict | None, log: dict[str, np.ndarray]) -> _Markers:
     return _Markers(strikes, strike_t, terrain, terrain_t)
 
 
+MIN_SIZE_PX = 16  # the smallest frame side the encoder takes
+
+
 def _even(value: int) -> int:
-    return max(16, int(value) // 2 * 2)
+    return max(MIN_SIZE_PX, int(value) // 2 * 2)
 
 
 def render_video(
@@ -394,6 +397,13 @@ def _log_columns(path: Path) -> set[str]:
 
 
 def _cmd_video(args: argparse.Namespace) -> int:
+    from flapnav.config import ConfigError
+
+    if not (math.isfinite(args.fps) and args.fps > 0.0):
+        raise ConfigError("command line", "--fps", f"must be a positive frame rate, not {args.fps}")
+    for name, value in (("--width", args.width), ("--height", args.height)):
+        if value < MIN_SIZE_PX:
+            raise ConfigError("command line", name, f"must be at least {MIN_SIZE_PX} pixels")
     result = render_video(args.run_dir, args.out, args.fps, args.width, args.height, progress=True)
     print(
         f"wrote {result.path}: {result.frames} frames at {result.fps:g} fps, "
