@@ -136,14 +136,27 @@ def test_export_mjcf_of_a_world_file(tmp_path: Path) -> None:
 
 
 def test_bench_reports_timings(capsys) -> None:
-    assert cli(["bench", "--seconds", "0.02", "--repeats", "1"]) == 0
+    assert cli(["bench", "--seconds", "0.02", "--repeats", "1", "--sweep-trials", "0"]) == 0
     report = json.loads(capsys.readouterr().out)
+    assert "sweep_speedup" not in report
     assert report["world"] == "hover"
     assert report["bare_us_per_step"] > 0.0 and report["plant_us_per_step"] > 0.0
     assert report["plant_over_bare"] == pytest.approx(
         report["plant_us_per_step"] / report["bare_us_per_step"], rel=1e-9
     )
     assert mujoco.get_mjcb_passive() is None  # the bench's plants are gone
+
+
+def test_bench_measures_a_sweeps_throughput_on_one_worker_and_on_all_cores(capsys) -> None:
+    assert cli(["bench", "--seconds", "0.02", "--repeats", "1", "--sweep-trials", "2"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["sweep_trials"] == 2 and report["sweep_workers"] >= 1
+    one, all_ = (
+        report["sweep_one_worker_flights_per_min"],
+        report["sweep_all_workers_flights_per_min"],
+    )
+    assert one > 0.0 and all_ > 0.0
+    assert report["sweep_speedup"] == pytest.approx(all_ / one, rel=1e-9)
 
 
 # --- bad input ----------------------------------------------------------------------------

@@ -99,3 +99,16 @@ def test_a_tiny_video_renders(run_dir: Path, tmp_path: Path) -> None:
 def test_a_run_folder_is_needed(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="run folder"):
         render_video(None, tmp_path / "x.mp4")
+
+
+def test_fly_with_video_leaves_the_mp4_in_the_run_folder(tmp_path: Path) -> None:
+    _backend_or_skip()
+    from flapnav.cli import main
+
+    out = tmp_path / "run"
+    assert (
+        main(["fly", "hover", "--duration", "0.3", "--no-sensing", "--video", "--out", str(out)])
+        == 0
+    )
+    assert (out / "flight.mp4").stat().st_size > 1000
+    assert (out / "metrics.json").is_file()

@@ -111,16 +111,28 @@ def _cmd_fly(args: argparse.Namespace) -> int:
         f"{world.name}: {m['status']} after {m['flight_time_s']:.1f} s "
         f"({m['real_time_factor']:.1f}x real time); run folder {out}"
     )
+    if args.video:
+        from flapnav.experiments.video import render_video
+
+        video = render_video(out, None, progress=True)
+        print(
+            f"wrote {video.path}: {video.frames} frames, {video.width}x{video.height} "
+            f"({video.backend})"
+        )
     return 0
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from flapnav.experiments.bench import run_bench
+    from flapnav.experiments.bench import run_bench, run_sweep_throughput
     from flapnav.params import load_params
 
     params = load_params(args.params)
     result = run_bench(args.world, args.seconds, args.repeats, params, seed=args.seed)
-    print(json.dumps(result.as_dict(), indent=2))
+    report = result.as_dict()
+    if args.sweep_trials != 0:
+        sweep = run_sweep_throughput(args.world, args.sweep_trials or None, seed=args.seed)
+        report |= sweep.as_dict()
+    print(json.dumps(report, indent=2))
     return 0
 
 
@@ -159,6 +171,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="route following only: altitude from the start height, no wall avoidance",
     )
     p.add_argument("--out", type=Path, default=None, help="run folder (default runs/NAME-seedN)")
+    p.add_argument(
+        "--video", action="store_true", help="render the flight to RUN_DIR/flight.mp4 afterwards"
+    )
     _add_params(p)
     p.set_defaults(run=_cmd_fly)
 
@@ -166,6 +181,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--world", default="hover")
     p.add_argument("--seconds", type=_positive(float), default=10.0, help="simulated time")
     p.add_argument("--repeats", type=_positive(int), default=3)
+    p.add_argument(
+        "--sweep-trials",
+        type=int,
+        default=None,
+        help="trials of the sweep-throughput run (default 4 per core; 0 skips it)",
+    )
     _add_params(p)
     p.set_defaults(run=_cmd_bench)
 

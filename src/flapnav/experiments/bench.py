@@ -11,6 +11,8 @@ ground ray casts, motor currents, ADC, IMU, motion capture, contact bookkeeping)
 writing every tick's sensor and truth row to a Parquet log. Timings are medians over
 repeats, wall clock, one process (one core). (c) closed loop: a real hover flight (gravity
 on, take-off, hover, landing) with the flight software and the log, as `flapnav fly` runs it.
+(d) sweep throughput: the same randomised sweep of sensing hovers on one worker and on all
+cores (:func:`run_sweep_throughput`), flights per minute and the speed-up.
 """
 
 from __future__ import annotations
@@ -146,3 +148,61 @@ def run_bench(
         1e6 * float(np.median(plant)) / steps,
         float(np.median(closed)),
     )
+
+
+@dataclass(frozen=True)
+class SweepThroughput:
+    """A sweep's flights per minute on one worker and on ``workers`` workers."""
+
+    world: str
+    trials: int
+    workers: int
+    hover_s: float
+    one_worker_s: float
+    all_workers_s: float
+
+    @property
+    def speedup(self) -> float:
+        return self.one_worker_s / self.all_workers_s
+
+    def as_dict(self) -> dict[str, float | int | str]:
+        return {
+            "sweep_world": self.world,
+            "sweep_trials": self.trials,
+            "sweep_hover_s": self.hover_s,
+            "sweep_workers": self.workers,
+            "sweep_one_worker_flights_per_min": 60.0 * self.trials / self.one_worker_s,
+            "sweep_all_workers_flights_per_min": 60.0 * self.trials / self.all_workers_s,
+            "sweep_speedup": self.speedup,
+        }
+
+
+def run_sweep_throughput(
+    world_name: str = "hover", trials: int | None = None, hover_s: float = 2.0, seed: int = 0
+) -> SweepThroughput:
+    """The same randomised sweep (sensing hovers of ``hover_s``) on one worker and on every
+    core; ``trials`` defaults to four per core. One worker runs the trials in this process
+    (the executor's mode for one), every core through the process pool with its start-up
+    and transfer costs, so the ratio is what the cores buy after those costs."""
+    import os
+
+    from flapnav.experiments.sweep import sweep
+
+    workers = os.cpu_count() or 1
+    trials = trials or 4 * workers
+    times = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in sorted({1, workers}):
+            start = time.perf_counter()
+            sweep(
+                world_name,
+                trials,
+                workers=k,
+                out_dir=Path(tmp) / f"w{k}",
+                base_seed=seed,
+                hover_s=hover_s,
+                figures=False,
+                progress=False,
+            )
+            times[k] = time.perf_counter() - start
+    return SweepThroughput(world_name, trials, workers, hover_s, times[1], times[workers])
