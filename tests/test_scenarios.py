@@ -11,9 +11,9 @@ from flapnav.world import load_world, surface_height_below
 
 @pytest.mark.xfail(
     strict=True,
-    reason="open (issue 4/5): on the 20-degree ramp the landing ring's front edge meets the "
-    "surface ahead (about 110 ring contacts, seed 0); the jolts raise lopsided half-stroke "
-    "currents that confirm as false strikes, and the retreats put the map at 2.1 cm RMSE",
+    reason="open (issue 4/5): the ring now clears the ramp (slope margin), but seed 0 still "
+    "maps at 1.7 cm RMSE (seed 1: 0.2 cm): false strikes on the ramp (about 9) and the "
+    "retreats they cause",
 )
 def test_terrain_ramp_is_followed_and_mapped_within_a_centimetre(tmp_path):
     world = load_world("terrain")

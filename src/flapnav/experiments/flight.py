@@ -84,6 +84,8 @@ def mission_plan(world: World, options: FlightOptions) -> MissionPlan:
         "rest_stroke_plane_m": rest_stroke_plane_height_m(design),
         "stroke_plane_offset_m": design.joints.stroke_plane_height_m,
         "chord_m": chord,
+        "gear_reach_m": 0.5 * design.body.landing_ring_diameter_m
+        + design.body.landing_ring_tube_radius_m,
         "sense_ground": options.sense,
         "avoid_walls": options.sense,
     }

@@ -97,11 +97,41 @@ class ControlState:
     P_TRIM,
     P_DT,
     P_V0,
-) = (0, 1, 2, 5, 8, 11, 14, 15, 16, 17, 18, 19, 20, 23, 26, 29, 32, 35, 38, 41, 44, 47, 48)
-P_SIZE = 49
+    P_KI,
+    P_AIMAX,
+    P_EIMAX,
+) = (
+    0,
+    1,
+    2,
+    5,
+    8,
+    11,
+    14,
+    15,
+    16,
+    17,
+    18,
+    19,
+    20,
+    23,
+    26,
+    29,
+    32,
+    35,
+    38,
+    41,
+    44,
+    47,
+    48,
+    49,
+    50,
+    51,
+)
+P_SIZE = 52
 # controller memory
-M_THETA, M_TRIM, M_WPREV, M_WDOT, M_HAS_PREV, M_SZ, M_SW = 0, 3, 6, 9, 12, 13, 14
-M_SIZE = 17
+M_THETA, M_TRIM, M_WPREV, M_WDOT, M_HAS_PREV, M_SZ, M_SW, M_AINT = 0, 3, 6, 9, 12, 13, 14, 17
+M_SIZE = 19
 
 
 @numba.njit(cache=True)
@@ -144,9 +174,19 @@ def arc_update(
     r[2, 1] = 2 * (y * z + w * x)
     r[2, 2] = 1 - 2 * (x * x + y * y)
 
-    # outer loop: desired acceleration → desired thrust direction
+    # outer loop: desired acceleration → desired thrust direction; the integral of the
+    # position error (as an acceleration, bounded) takes out a steady offset the trims leave;
+    # it integrates only near the reference (a gust or a retreat does not wind it up)
+    if adapt:
+        for k in range(2):
+            error = ref[k] - position[k]
+            if abs(error) < P[P_EIMAX]:
+                value = M[M_AINT + k] + P[P_DT] * P[P_KI] * error
+                M[M_AINT + k] = min(max(value, -P[P_AIMAX]), P[P_AIMAX])
     ax = ref[6] + P[P_KP] * (ref[0] - position[0]) + P[P_KV] * (ref[3] - velocity[0])
     ay = ref[7] + P[P_KP + 1] * (ref[1] - position[1]) + P[P_KV + 1] * (ref[4] - velocity[1])
+    ax += M[M_AINT]
+    ay += M[M_AINT + 1]
     horizontal = math.hypot(ax, ay)
     if horizontal > P[P_AMAX]:
         ax *= P[P_AMAX] / horizontal
@@ -230,6 +270,9 @@ def pack_controller_params(params: FlightParams) -> np.ndarray:
     P[P_KP : P_KP + 3] = pos.k_position_per_s2
     P[P_KV : P_KV + 3] = pos.k_velocity_per_s
     P[P_AMAX] = pos.max_accel_m_s2
+    P[P_KI] = pos.k_integral_per_s3
+    P[P_AIMAX] = pos.max_integral_accel_m_s2
+    P[P_EIMAX] = pos.integral_band_m
     P[P_TILT] = att.max_tilt_rad
     P[P_KS] = alt.k_surface_per_s
     P[P_KLZ] = alt.k_linear_n_s_per_m

@@ -34,6 +34,8 @@ from flapnav.flight.navigation import (
 )
 
 TOUCHDOWN_MARGIN_M = 0.003  # back within this of the resting height: landed
+HELD_UP_M = 0.015  # this far above a descending reference, the robot is standing on something
+LAND_SEARCH_M = 0.08  # how far below the believed resting height a landing goes looking
 
 
 class Phase(enum.IntEnum):
@@ -57,6 +59,7 @@ class MissionPlan:
     rest_stroke_plane_m: float  # the robot's geometry: stroke plane above the ground at rest
     stroke_plane_offset_m: float  # the robot's geometry: stroke plane above the body origin
     chord_m: float
+    gear_reach_m: float = 0.0  # the robot's geometry: the landing ring's reach from the axis
     hover_s: float = 1.0  # hover after take-off (or ground search) before moving on
     final_hover_s: float = 0.0  # hover at the goal (hover missions: their duration)
     land: bool = True
@@ -134,8 +137,11 @@ class Mission:
         return self._start_ground_z
 
     def _cruise_z(self) -> float:
-        """Body-origin height that puts the stroke plane at the clearance above the ground."""
-        return self.ground_z() + self.plan.clearance_m - self.plan.stroke_plane_offset_m
+        """Body-origin height that puts the stroke plane at the clearance above the ground
+        (plus, over a sensed slope, what keeps the landing ring's edge as clear)."""
+        plan = self.plan
+        margin = self.terrain.slope_margin_m(plan.gear_reach_m) if plan.sense_ground else 0.0
+        return self.ground_z() + plan.clearance_m + margin - plan.stroke_plane_offset_m
 
     def _enter(self, phase: Phase, t_s: float) -> None:
         self.phase = phase
@@ -204,12 +210,17 @@ class Mission:
         if self.phase == Phase.ROUTE:
             return self._route_reference(t_s, dt, position_m)
         if self.phase == Phase.LAND:
-            z = self._cruise_z() - plan.climb_speed_m_s * tau
+            # descend through the believed resting height, by as much as LAND_SEARCH_M (the
+            # believed ground may be too high: out of ground effect the robot only knows a
+            # bound); the ground is reached when the robot rests at the believed height or
+            # stops following the descending reference (the gear holds it up)
             rest_z = self.ground_z() + plan.rest_stroke_plane_m - plan.stroke_plane_offset_m
-            touchdown = rest_z - 0.01
-            if position_m[2] <= rest_z + TOUCHDOWN_MARGIN_M or z <= touchdown - 0.02:
-                self._enter(Phase.DONE, t_s)  # on the gear again (or pressing down): motors off
-            return self._reference(self._hold_xy, max(z, touchdown), vz=-plan.climb_speed_m_s)
+            z = max(self._cruise_z() - plan.climb_speed_m_s * tau, rest_z - LAND_SEARCH_M)
+            held_up = position_m[2] - z >= HELD_UP_M
+            given_up = z <= rest_z - LAND_SEARCH_M
+            if position_m[2] <= rest_z + TOUCHDOWN_MARGIN_M or held_up or given_up:
+                self._enter(Phase.DONE, t_s)  # on the gear again: motors off
+            return self._reference(self._hold_xy, z, vz=-plan.climb_speed_m_s)
         return self._reference(self._hold_xy, float(position_m[2]) - 0.01)
 
     def _z_reference(self, dt: float) -> float:

@@ -8,8 +8,10 @@ estimate, collision events) and asked by the mission for its share of the refere
   the believed stroke-plane height minus the estimated clearance (going beyond the paper's
   threshold feed-forward); where the current only says "no ground effect" (too high) or
   "closer than the drag minimum" (too low), the belief is pushed just far enough to agree. The
-  altitude reference is that ground plus the mission clearance, slew-limited. This is the
-  only source of altitude over unknown terrain: the flight software never knows the terrain.
+  altitude reference is that ground plus the mission clearance, slew-limited. On a rising
+  slope (from the recent readings) the landing ring's leading edge is nearer the ground
+  than the body, so the mission adds ring reach × slope to the clearance. This is the only
+  source of altitude over unknown terrain: the flight software never knows the terrain.
 - `WallAvoider`: on a confirmed strike, retreat opposite to the sensed direction, shift the
   route sideways (away from the obstacle; head-on strikes shift to one side and switch side
   if struck there too), and rejoin the route once past the strike point.
@@ -70,12 +72,21 @@ class TerrainParams:
 
     filter_gain: float = 0.2  # weight of a new unambiguous reading in the ground belief
     max_uncertainty_chords: float = 0.5  # readings less certain than this are not used
+    # nor readings above this: the curve flattens toward its ceiling, and a current a few
+    # tenths of a per cent off (drive changes, referencing) reads as ground there
+    max_reading_chords: float = 4.2
     confirm_readings: int = 6  # consecutive good readings that confirm the ground
     search_clearance_chords: float = 5.5  # ground search starts out of ground effect
     reference_s: float = 1.5  # hold there (far field), then descend to the clearance (reference)
     settle_s: float = 0.5  # of which the first part lets the climb's transient pass
     reference_descent_m_s: float = 0.012
     search_timeout_s: float = 3.0  # no confirmation by then: the ground is the known pad
+    max_step_m: float = 0.03  # the largest riser the ground belief may climb in place
+    max_slope: float = 1.0  # and the steepest slope it may follow (45°)
+    anchor_spacing_m: float = 0.02  # travel after which the plausibility anchor moves on
+    slope_window_m: float = 0.05  # ground readings over this much travel give the slope
+    max_slope_margin_m: float = 0.03  # the most the slope raises the clearance
+    slope_age_s: float = 0.5  # a slope needs a ground reading at least this fresh
     slew_m_s: float = 0.04  # the altitude reference moves no faster than this
     push_fraction: float = 0.5  # how far a too-high / too-low reading moves the belief
 
@@ -102,20 +113,41 @@ class TerrainFollower:
         self.confirmed = False
         self.samples: list[TerrainSample] = []
         self._z_ref: float | None = None
+        self._anchor: tuple[np.ndarray, float] | None = None  # (xy, ground) of the last move
+        self._t_last = -math.inf  # the latest reading's time
+
+    def _plausible(self, ground_z: float, xy_m: np.ndarray) -> float:
+        """``ground_z`` limited to what the terrain can do since the robot last moved on:
+        within max_step_m (a riser) plus max_slope × the distance travelled from the anchor.
+        Without it, a reading that stays put while the robot climbs (a far-field current
+        misread as ground effect) would carry the ground, and the robot, up for ever."""
+        p = self.params
+        if self._anchor is None:
+            self._anchor = (np.array(xy_m, dtype=float), ground_z)
+            return ground_z
+        anchor_xy, anchor_z = self._anchor
+        moved = float(np.hypot(*(np.asarray(xy_m) - anchor_xy)))
+        reach = p.max_step_m + p.max_slope * moved
+        limited = min(max(ground_z, anchor_z - reach), anchor_z + reach)
+        if moved >= p.anchor_spacing_m:
+            self._anchor = (np.array(xy_m, dtype=float), limited)
+        return limited
 
     def on_wingbeat(
         self, estimate: ClearanceEstimate | None, stroke_plane_z_m: float, xy_m: np.ndarray
     ) -> None:
         if estimate is None:
             return
+        self._t_last = estimate.t_s
         p, c = self.params, self.chord_m
         usable = (
             estimate.clearance_m is not None
             and not estimate.ambiguous
             and estimate.uncertainty_chords <= p.max_uncertainty_chords
+            and estimate.clearance_chords <= p.max_reading_chords
         )
         if usable:
-            ground = stroke_plane_z_m - estimate.clearance_m
+            ground = self._plausible(stroke_plane_z_m - estimate.clearance_m, xy_m)
             if self.ground_z is None:
                 self.ground_z = ground
             else:
@@ -147,6 +179,33 @@ class TerrainFollower:
             minimum = estimate.minimum_chords * c
             if believed > minimum:
                 self.ground_z += p.push_fraction * (believed - minimum)
+
+    def slope(self) -> float:
+        """How steeply the ground rose toward the newest reading (d ground / d distance, 0
+        where it fell or was flat), over the readings taken within ``slope_window_m`` of it
+        (0 unless they reach half that far: hovering in place measures no slope): a
+        least-squares line through height against the distance from the newest reading.
+        Only a rise counts: ground falling away ahead leaves the ring's leading edge clear."""
+        window = self.params.slope_window_m
+        if len(self.samples) < 4 or self._t_last - self.samples[-1].t_s > self.params.slope_age_s:
+            return 0.0  # no fresh ground readings (out of ground effect): no slope either
+        newest = self.samples[-1]
+        dist, z = [], []
+        for sample in reversed(self.samples):
+            d = math.hypot(sample.x_m - newest.x_m, sample.y_m - newest.y_m)
+            if d > window:
+                break
+            dist.append(d)
+            z.append(sample.z_m)
+        if len(dist) < 4 or max(dist) < 0.5 * window:
+            return 0.0
+        return max(0.0, -float(np.polyfit(dist, z, 1)[0]))
+
+    def slope_margin_m(self, reach_m: float) -> float:
+        """Extra clearance so that what reaches ``reach_m`` ahead of the body (the landing
+        ring) clears a rising slope as the body does: reach × slope, at most
+        max_slope_margin_m."""
+        return min(reach_m * self.slope(), self.params.max_slope_margin_m)
 
     def reference_z(self, dt_s: float, target_z: float) -> float:
         """Slew-limited step of the altitude reference toward ``target_z``."""

@@ -10,9 +10,11 @@ when it has one), as all calibrations were made without bias. Wingbeats in which
 half-stroke rises beyond ``strike_like_rise`` of its strike bound, in a strike's lopsided
 shape, are kept from the ground detector (a rise of both halves alike is the ground's).
 Wingbeats driven outside what the calibrations cover (amplitude or bias more than
-``range_margin_v`` beyond their measured ranges) go to no detector at all: extrapolated
-free currents are not trustworthy enough for signals of a few per cent; nor do the first
-``settle_wingbeats`` (the motors' start-up). :attr:`skipped_wingbeats` counts both.
+``range_margin_v`` beyond their measured ranges, or a split-cycle σ beyond ``max_split``:
+the yaw input moves current between the half-strokes and, out of ground effect where it
+saturates, the cycle mean by as much as the ground effect) go to no detector at all:
+extrapolated free currents are not trustworthy enough for signals of a few per cent; nor
+do the first ``settle_wingbeats`` (the motors' start-up). :attr:`skipped_wingbeats` counts both.
 
 In flight the stand's calibrations are first referenced to the flying robot
 (:class:`~flapnav.flight.reference.FlightReference`, given as ``reference``): wingbeats the
@@ -37,8 +39,14 @@ from flapnav.flight.events import ClearanceEstimate, Event
 from flapnav.flight.ground import GroundDetector
 from flapnav.flight.gust import GustDetector
 from flapnav.flight.reference import FlightReference
-from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats, WingbeatTracker
+from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats, WingbeatTracker, WingStats
 from flapnav.frames import SensorFrame
+
+
+def split_of(wing: WingStats) -> float:
+    """The wingbeat's split-cycle fraction σ from its half-stroke durations (0: equal)."""
+    forward, backward = wing.forward.duration_s, wing.backward.duration_s
+    return (backward - forward) / (2.0 * (forward + backward))
 
 
 @dataclass(frozen=True, slots=True)
@@ -63,6 +71,7 @@ class Perception:
         record: bool = False,
         strike_like_rise: float = 0.5,
         range_margin_v: float = 0.25,
+        max_split: float = 0.03,
         settle_wingbeats: int = 4,
     ) -> None:
         ground = ground or GroundCalibration.default()
@@ -85,6 +94,7 @@ class Perception:
             b = self.bias_response.biases_v
             self.bias_range_v = (min(b) - range_margin_v, max(b) + range_margin_v)
         self.settle_wingbeats = settle_wingbeats
+        self.max_split = max_split
         self.skipped_wingbeats = 0
         self.events: list[Event] = []
         self.history: list[WingbeatRecord] | None = [] if record else None
@@ -133,10 +143,13 @@ class Perception:
         )
 
     def calibrated(self, stats: WingbeatStats) -> bool:
-        """Whether both wings' amplitude and bias lie inside what the calibrations cover."""
+        """Whether both wings' amplitude, bias and split lie inside what the calibrations
+        cover (they were all made with equal half-strokes)."""
         (v_lo, v_hi), (b_lo, b_hi) = self.voltage_range_v, self.bias_range_v
         return all(
-            v_lo <= w.amplitude_v <= v_hi and b_lo <= w.bias_v <= b_hi
+            v_lo <= w.amplitude_v <= v_hi
+            and b_lo <= w.bias_v <= b_hi
+            and abs(split_of(w)) <= self.max_split
             for w in (stats.left, stats.right)
         )
 

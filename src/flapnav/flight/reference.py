@@ -38,7 +38,7 @@ from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 
 FIT_CLEARANCE_CHORDS = 3.3  # where the wall calibration's free currents were measured
-MIN_DEPTH_GAIN, MAX_DEPTH_GAIN = 0.25, 4.0  # a fit outside these is not a robot's
+MIN_DEPTH_GAIN, MAX_DEPTH_GAIN = 0.5, 2.0  # beyond these a fit amplifies noise, not depth
 
 
 class FlightReference:
