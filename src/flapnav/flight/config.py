@@ -65,8 +65,9 @@ class PositionGains:
     k_position_per_s2: Vec3 = (4.0, 4.0, 0.0)
     k_velocity_per_s: Vec3 = (3.5, 3.5, 0.0)
     max_accel_m_s2: float = 2.0
-    # integral of the horizontal position error: a steady offset (a heading error the yaw
-    # input cannot take out, out of ground effect) is gone in about k_position / k_integral
+    # integral of the horizontal position error where the mission settles on a point (the
+    # goal): a steady offset (a heading error the yaw input cannot take out, out of ground
+    # effect) is gone in about k_position / k_integral
     k_integral_per_s3: float = 1.0
     max_integral_accel_m_s2: float = 0.4
     integral_band_m: float = 0.15  # it integrates only errors smaller than this

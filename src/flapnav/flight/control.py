@@ -60,6 +60,7 @@ class Reference:
     velocity_m_s: np.ndarray = field(default_factory=lambda: np.zeros(3))
     accel_m_s2: np.ndarray = field(default_factory=lambda: np.zeros(3))
     yaw_rad: float = 0.0
+    settle: bool = False  # hold this point exactly: integrate a steady horizontal offset
 
 
 @dataclass
@@ -129,6 +130,7 @@ class ControlState:
     51,
 )
 P_SIZE = 52
+INTEGRAL_FADE_S = 1.0  # the position integral's fade time while the reference moves
 # controller memory
 M_THETA, M_TRIM, M_WPREV, M_WDOT, M_HAS_PREV, M_SZ, M_SW, M_AINT = 0, 3, 6, 9, 12, 13, 14, 17
 M_SIZE = 19
@@ -158,7 +160,7 @@ def arc_update(
 ) -> None:
     """The control law (see the module docstring); ``out`` = (V_s, δV, V_b, σ) unclipped.
 
-    ``ref`` = (position 3, velocity 3, acceleration 3, yaw)."""
+    ``ref`` = (position 3, velocity 3, acceleration 3, yaw, settle)."""
     g = P[P_G]
     velocity = np.empty(3)
     _cascade_step(v_sos, v_state, velocity_raw, velocity)
@@ -176,13 +178,19 @@ def arc_update(
 
     # outer loop: desired acceleration → desired thrust direction; the integral of the
     # position error (as an acceleration, bounded) takes out a steady offset the trims leave;
-    # it integrates only near the reference (a gust or a retreat does not wind it up)
-    if adapt:
-        for k in range(2):
-            error = ref[k] - position[k]
-            if abs(error) < P[P_EIMAX]:
-                value = M[M_AINT + k] + P[P_DT] * P[P_KI] * error
-                M[M_AINT + k] = min(max(value, -P[P_AIMAX]), P[P_AIMAX])
+    # it integrates only where the mission asks to settle on a point (the goal) and the
+    # robot is near it, and fades elsewhere (the route, manoeuvres and the take-off phases
+    # neither wind it up nor leave it stale)
+    holding = ref[10] > 0.5
+    for k in range(2):
+        if not adapt:
+            break
+        error = ref[k] - position[k]
+        if holding and abs(error) < P[P_EIMAX]:
+            value = M[M_AINT + k] + P[P_DT] * P[P_KI] * error
+            M[M_AINT + k] = min(max(value, -P[P_AIMAX]), P[P_AIMAX])
+        elif not holding:
+            M[M_AINT + k] *= 1.0 - P[P_DT] / INTEGRAL_FADE_S
     ax = ref[6] + P[P_KP] * (ref[0] - position[0]) + P[P_KV] * (ref[3] - velocity[0])
     ay = ref[7] + P[P_KP + 1] * (ref[1] - position[1]) + P[P_KV + 1] * (ref[4] - velocity[1])
     ax += M[M_AINT]
@@ -313,7 +321,7 @@ class AdaptiveRobustController:
         self._attitude_filter = wingbeat_rejection(
             m.flap_frequency_hz, rate.control_hz, 3, rate.rate_filter_hz
         )
-        self._ref = np.zeros(10)
+        self._ref = np.zeros(11)
         self._out = np.zeros(4)
         self.adapting = True
         self.adapting_altitude = True
@@ -346,6 +354,7 @@ class AdaptiveRobustController:
         ref[3:6] = reference.velocity_m_s
         ref[6:9] = reference.accel_m_s2
         ref[9] = reference.yaw_rad
+        ref[10] = 1.0 if reference.settle else 0.0
         for f in (self._velocity_filter, self._attitude_filter):
             f.prime(np.asarray(velocity_m_s) if f is self._velocity_filter else np.zeros(3))
         arc_update(

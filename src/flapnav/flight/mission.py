@@ -254,7 +254,9 @@ class Mission:
         if self.reached_goal and t_s - self._t_goal >= plan.final_hover_s:
             self._hold_xy = goal.copy()
             self._enter(Phase.LAND if plan.land else Phase.DONE, t_s)
-        return self._reference(point, z, velocity_xy=speed * direction)
+        ref = self._reference(point, z, velocity_xy=speed * direction)
+        ref.settle = self.progress_m >= total and avoider.offset_m == 0.0  # at the goal
+        return ref
 
     @staticmethod
     def _reference(xy, z: float, vz: float = 0.0, velocity_xy=(0.0, 0.0)) -> Reference:

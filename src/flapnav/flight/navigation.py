@@ -278,10 +278,9 @@ class WallAvoider:
         """Record the strike and start the avoidance manoeuvre.
 
         The direction is first resolved against the motion (:func:`resolve_direction`).
-        The sideways shift goes away from a struck side when the robot is on its route, and
-        once it has shifted it keeps going the same way round (an obstacle across the path
-        touches either wing as the robot slides along it) until the largest offset, then
-        tries the other side."""
+        The sideways shift goes away from the struck side when one wing was struck; a
+        strike of both wings (head-on) keeps going the way the robot already shifted, until
+        the largest offset, then tries the other side."""
         direction = resolve_direction(event.direction, travel, self.retreating(event.t_s))
         reach = STRIKE_REACH_M[direction]
         obstacle = Obstacle(
@@ -301,13 +300,12 @@ class WallAvoider:
         left = np.array([-travel[1], travel[0]])
         lateral = float(toward @ left)  # > 0: the obstacle is to the left of travel
         limit = self.params.max_offset_m
-        if self.offset_m == 0.0:
-            if abs(lateral) > 0.3:
-                self._preferred_side = -math.copysign(1.0, lateral)
+        if abs(lateral) > 0.3:  # one wing struck: away from that side
+            self._preferred_side = -math.copysign(1.0, lateral)
         elif abs(self.offset_m) >= limit - 1e-9:
             self._preferred_side = -math.copysign(1.0, self.offset_m)  # no way round there
-        else:
-            self._preferred_side = math.copysign(1.0, self.offset_m)
+        elif self.offset_m != 0.0:
+            self._preferred_side = math.copysign(1.0, self.offset_m)  # keep going round
         side = self._preferred_side
         self.offset_m = float(np.clip(self.offset_m + side * self.params.shift_m, -limit, limit))
         self._pass_progress_m = progress_m + float(toward @ travel) * 0.065
