@@ -118,21 +118,24 @@ def test_sweep_of_a_strike_is_resolved_by_the_motion():
     assert resolve_direction(Direction.BACK_LEFT, sideways, False) is Direction.BACK_LEFT
 
 
-def test_an_obstacle_across_the_path_is_gone_round_one_way_whichever_wing_touches():
+def test_head_on_strikes_keep_going_round_and_one_wing_strikes_shift_away_from_that_side():
     avoider = WallAvoider()
     travel = np.array([1.0, 0.0])
     position = np.array([-0.08, 0.0, 0.05])
     offsets = []
     for k, direction in enumerate(
-        [Direction.FRONT_LEFT, Direction.FRONT_RIGHT, Direction.BACK_LEFT, Direction.FRONT]
+        [Direction.FRONT_LEFT, Direction.FRONT, Direction.BACK, Direction.FRONT]
     ):
         avoider.on_collision(strike(direction, 5.0 + 3 * k), position, travel, 0.27)
         offsets.append(avoider.offset_m)
-    # the first strike (left wing) sends it right; every later one further right
+    # the left wing sends it right; head-on strikes (whichever sweep was sensed) further right
     assert offsets == pytest.approx([-0.08, -0.16, -0.24, -0.32])
-    # at the largest offset it tries the other way
-    avoider.on_collision(strike(Direction.FRONT, 20.0), position, travel, 0.27)
-    avoider.on_collision(strike(Direction.FRONT, 23.0), position, travel, 0.27)
+    # a right-wing strike: the obstacle is on that side now, back left
+    avoider.on_collision(strike(Direction.FRONT_RIGHT, 20.0), position, travel, 0.27)
+    assert avoider.offset_m == pytest.approx(-0.24)
+    # at the largest offset a head-on strike tries the other way
+    for t in (23.0, 26.0, 29.0):
+        avoider.on_collision(strike(Direction.FRONT, t), position, travel, 0.27)
     assert avoider.offset_m == pytest.approx(-0.40 + 0.08)
 
 
