@@ -98,7 +98,7 @@ def corridor(width_m: float, turn: float) -> str:
         waypoints="waypoints = [[0.6, 0.0]]\n",
         limit=90.0,
     )
-    return text + "\n[[mocap_dropout]]\nstart_s = 14.0\nduration_s = 2.0\n"
+    return text + "\n[[mocap_dropout]]\nstart_s = 18.0\nduration_s = 2.0\n"
 
 
 VARIANTS = {
