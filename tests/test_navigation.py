@@ -1,6 +1,8 @@
 """Navigation behaviours in isolation: the terrain follower's ground belief, the wall
 avoider's manoeuvre, the mission's ground search and route progress, maps and scoring."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -246,3 +248,35 @@ def test_ground_search_without_a_usable_reading_takes_the_known_pad_after_its_ti
     assert entered is not None and mission.phase in (Phase.HOVER, Phase.ROUTE)
     assert t - entered == pytest.approx(p.terrain.search_timeout_s, abs=0.01)
     assert mission.ground_z() == pytest.approx(z0 + p.stroke_plane_offset_m - p.rest_stroke_plane_m)
+
+
+def _reading(t_s, clearance_chords):
+    from dataclasses import replace
+
+    return replace(estimate(clearance_chords), t_s=t_s)
+
+
+def test_a_rising_slope_raises_the_clearance_by_ring_reach_times_slope():
+    follower = TerrainFollower(TerrainParams(), CHORD)
+    slope, clearance = math.tan(math.radians(20.0)), 3.3 * CHORD
+    for k in range(40):  # along a 20-degree ramp at 3 mm per wingbeat, at the clearance
+        x = 0.003 * k
+        follower.on_wingbeat(_reading(k / 34, 3.3), slope * x + clearance, np.array([x, 0.0]))
+    assert follower.slope() == pytest.approx(slope, rel=0.05)
+    assert follower.slope_margin_m(0.0615) == pytest.approx(0.0615 * slope, rel=0.05)
+    # falling ground and hovering in place measure no slope
+    down = TerrainFollower(TerrainParams(), CHORD)
+    still = TerrainFollower(TerrainParams(), CHORD)
+    for k in range(40):
+        x = 0.003 * k
+        down.on_wingbeat(_reading(k / 34, 3.3), -slope * x + clearance, np.array([x, 0.0]))
+        still.on_wingbeat(_reading(k / 34, 3.3), clearance + 1e-4 * k, np.array([1e-4 * k, 0.0]))
+    assert down.slope() == 0.0 and still.slope() == 0.0
+    assert TerrainParams().max_slope_margin_m == pytest.approx(0.03)
+
+
+def test_a_reading_that_climbs_with_the_robot_cannot_carry_the_ground_up():
+    follower = TerrainFollower(TerrainParams(), CHORD)
+    for k in range(300):  # in place, the stroke plane rising 1 mm per wingbeat, "3.3 c̄" below
+        follower.on_wingbeat(_reading(k / 34, 3.3), 0.07 + 0.001 * k, np.array([0.0, 0.0]))
+    assert follower.ground_z <= 0.07 - 3.3 * CHORD + TerrainParams().max_step_m + 1e-9

@@ -115,6 +115,8 @@ class TerrainFollower:
         self._z_ref: float | None = None
         self._anchor: tuple[np.ndarray, float] | None = None  # (xy, ground) of the last move
         self._t_last = -math.inf  # the latest reading's time
+        self._slope_key: tuple[int, float] | None = None
+        self._slope = 0.0
 
     def _plausible(self, ground_z: float, xy_m: np.ndarray) -> float:
         """``ground_z`` limited to what the terrain can do since the robot last moved on:
@@ -186,6 +188,12 @@ class TerrainFollower:
         (0 unless they reach half that far: hovering in place measures no slope): a
         least-squares line through height against the distance from the newest reading.
         Only a rise counts: ground falling away ahead leaves the ring's leading edge clear."""
+        key = (len(self.samples), self._t_last)  # asked every control tick: once per reading
+        if self._slope_key != key:
+            self._slope_key, self._slope = key, self._fit_slope()
+        return self._slope
+
+    def _fit_slope(self) -> float:
         window = self.params.slope_window_m
         if len(self.samples) < 4 or self._t_last - self.samples[-1].t_s > self.params.slope_age_s:
             return 0.0  # no fresh ground readings (out of ground effect): no slope either
