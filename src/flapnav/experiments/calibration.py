@@ -43,6 +43,7 @@ from flapnav.config import ConfigError
 from flapnav.experiments.executor import Task, run_tasks
 from flapnav.flight.calibration import (
     DEFAULT_BAND_CHORDS,
+    FIT_CLEARANCE_CHORDS,
     BiasResponse,
     GroundCalibration,
     HalfStrokeBound,
@@ -76,7 +77,6 @@ CALIBRATION_BIASES_V = (
     2.5,
     3.0,
 )  # drive bias (pitch) response at 3.3 c̄
-FIT_CLEARANCE_CHORDS = 3.3
 DATASETS = 20
 WINGBEATS_PER_DATASET = 3
 SETTLE_WINGBEATS = 6

@@ -235,6 +235,10 @@ class BiasResponse:
 
 
 # --- ground ----------------------------------------------------------------------------------
+# the paper's fit clearance: the 3.3 c̄ thresholds, and where the wall calibration was made
+FIT_CLEARANCE_CHORDS = 3.3
+
+
 @dataclass(frozen=True)
 class GroundCalibration:
     """The ground-effect calibration of one robot (see the module docstring).
@@ -389,7 +393,7 @@ class WallBounds:
     right_forward: HalfStrokeBound
     right_backward: HalfStrokeBound
     bound_fraction: float = 0.5
-    clearance_chords: float = 3.3
+    clearance_chords: float = FIT_CLEARANCE_CHORDS
     wall_distances_m: tuple[float, ...] = ()  # per calibration voltage
     source: str = ""
 
@@ -477,7 +481,9 @@ class WallBounds:
         return cls(
             *entries,
             bound_fraction=fraction,
-            clearance_chords=_number(data.get("clearance_chords", 3.3), file, "clearance_chords"),
+            clearance_chords=_number(
+                data.get("clearance_chords", FIT_CLEARANCE_CHORDS), file, "clearance_chords"
+            ),
             wall_distances_m=distances,
             source=_source(data, file),
         )

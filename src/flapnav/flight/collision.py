@@ -151,12 +151,14 @@ class StrikeDetector:
         self._confirm = confirm_wingbeats
         self._clear = clear_wingbeats
         self._freeze = freeze_rise
-        self._hits = {pair: deque(maxlen=window_wingbeats) for pair in PAIRS}
+        # per pair, the last window_wingbeats wingbeats fed: (index, time) of a hit, or None
+        self._window = window_wingbeats
+        self._hits: dict[tuple[Wing, HalfStroke], deque[tuple[int, float] | None]] = {
+            pair: deque(maxlen=window_wingbeats) for pair in PAIRS
+        }
         self._quiet = dict.fromkeys(Wing, 0)
         self._active = dict.fromkeys(Wing, False)
         self._strength = {pair: 0.0 for pair in PAIRS}
-        self._window = window_wingbeats
-        self._hit_times: dict[tuple[Wing, HalfStroke], deque] = {pair: deque() for pair in PAIRS}
         self._sensed = {pair: HalfStroke.FORWARD for pair in PAIRS}
         self.last_rises: dict[tuple[Wing, HalfStroke], float] = {}
 
@@ -183,13 +185,9 @@ class StrikeDetector:
             self.reference.adapt(stats, tuple(calm_wings))
         for pair in PAIRS:
             hit = pair in struck and not self._active[pair[0]]  # an episode spends its hits
-            self._hits[pair].append(hit)
-            times = self._hit_times[pair]
-            while times and times[0][0] <= stats.index - self._window:
-                times.popleft()
+            self._hits[pair].append((stats.index, stats.t_s) if hit else None)
             if hit:
                 self._strength[pair] = max(self._strength[pair], struck[pair])
-                times.append((stats.index, stats.t_s))
         for wing in Wing:
             if any((wing, s) in struck for s in HalfStroke):
                 self._quiet[wing] = 0
@@ -201,6 +199,10 @@ class StrikeDetector:
                         self._strength[wing, s] = 0.0
         return self._confirmations(stats)
 
+    def _count(self, wing: Wing, sweep: HalfStroke) -> int:
+        """Hits of (wing, sweep) in the window."""
+        return sum(h is not None for h in self._hits[wing, sweep])
+
     def _confirmations(self, stats: WingbeatStats) -> list[CollisionEvent]:
         events = []
         half_confirm = (self._confirm + 1) // 2
@@ -208,23 +210,27 @@ class StrikeDetector:
             ready = [
                 wing
                 for wing in Wing
-                if not self._active[wing] and sum(self._hits[wing, sweep]) >= self._confirm
+                if not self._active[wing] and self._count(wing, sweep) >= self._confirm
             ]
             if not ready:
                 continue
             if len(ready) == 1:
                 other = Wing.RIGHT if ready[0] is Wing.LEFT else Wing.LEFT
-                if not self._active[other] and sum(self._hits[other, sweep]) >= half_confirm:
+                if not self._active[other] and self._count(other, sweep) >= half_confirm:
                     ready.append(other)
             wings = frozenset(ready)
             pairs = [(w, sweep) for w in wings]
             strongest = max(pairs, key=lambda p: self._strength[p])
-            first = [self._hit_times[p][0][1] for p in pairs if self._hit_times[p]]
-            impact = min(first) if first else stats.t_s
+            # the first counted wingbeat of the pairs within the window's span of wingbeats:
+            # the likeliest moment of contact
+            oldest = stats.index - self._window
+            impact = min(
+                (h[1] for p in pairs for h in self._hits[p] if h is not None and h[0] > oldest),
+                default=stats.t_s,
+            )
             for wing in wings:
                 self._active[wing] = True
                 self._hits[wing, sweep].clear()  # these hits are spent on this event
-                self._hit_times[wing, sweep].clear()
             events.append(
                 CollisionEvent(
                     stats.t_s,

@@ -181,16 +181,15 @@ def arc_update(
     # it integrates only where the mission asks to settle on a point (the goal) and the
     # robot is near it, and fades elsewhere (the route, manoeuvres and the take-off phases
     # neither wind it up nor leave it stale)
-    holding = ref[10] > 0.5
-    for k in range(2):
-        if not adapt:
-            break
-        error = ref[k] - position[k]
-        if holding and abs(error) < P[P_EIMAX]:
-            value = M[M_AINT + k] + P[P_DT] * P[P_KI] * error
-            M[M_AINT + k] = min(max(value, -P[P_AIMAX]), P[P_AIMAX])
-        elif not holding:
-            M[M_AINT + k] *= 1.0 - P[P_DT] / INTEGRAL_FADE_S
+    if adapt:
+        settling = ref[10] > 0.5
+        for k in range(2):
+            error = ref[k] - position[k]
+            if not settling:
+                M[M_AINT + k] *= 1.0 - P[P_DT] / INTEGRAL_FADE_S
+            elif abs(error) < P[P_EIMAX]:
+                value = M[M_AINT + k] + P[P_DT] * P[P_KI] * error
+                M[M_AINT + k] = min(max(value, -P[P_AIMAX]), P[P_AIMAX])
     ax = ref[6] + P[P_KP] * (ref[0] - position[0]) + P[P_KV] * (ref[3] - velocity[0])
     ay = ref[7] + P[P_KP + 1] * (ref[1] - position[1]) + P[P_KV + 1] * (ref[4] - velocity[1])
     ax += M[M_AINT]

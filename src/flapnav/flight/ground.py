@@ -39,8 +39,6 @@ from flapnav.flight.calibration import GroundCalibration
 from flapnav.flight.events import ClearanceEstimate, ClearanceState, GroundEvent
 from flapnav.flight.wingbeat import Wing, WingbeatStats
 
-FIT_CLEARANCE_CHORDS = 3.3
-
 
 @dataclass(frozen=True, slots=True)
 class CurveReading:

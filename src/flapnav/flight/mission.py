@@ -246,24 +246,25 @@ class Mission:
         point = point + avoider.offset_m * left
         speed = plan.cruise_speed_m_s if self.progress_m < total else 0.0
         goal = self._route[-1]
-        at_goal = self.progress_m >= total and avoider.offset_m == 0.0
-        at_goal = at_goal and np.linalg.norm(position_m[:2] - goal) < plan.goal_tolerance_m
+        on_goal = self.progress_m >= total and avoider.offset_m == 0.0  # the carrot is there
+        at_goal = on_goal and np.linalg.norm(position_m[:2] - goal) < plan.goal_tolerance_m
         if at_goal and not self.reached_goal:
             self.reached_goal = True
             self._t_goal = t_s
         if self.reached_goal and t_s - self._t_goal >= plan.final_hover_s:
             self._hold_xy = goal.copy()
             self._enter(Phase.LAND if plan.land else Phase.DONE, t_s)
-        ref = self._reference(point, z, velocity_xy=speed * direction)
-        ref.settle = self.progress_m >= total and avoider.offset_m == 0.0  # at the goal
-        return ref
+        return self._reference(point, z, velocity_xy=speed * direction, settle=on_goal)
 
     @staticmethod
-    def _reference(xy, z: float, vz: float = 0.0, velocity_xy=(0.0, 0.0)) -> Reference:
+    def _reference(
+        xy, z: float, vz: float = 0.0, velocity_xy=(0.0, 0.0), settle: bool = False
+    ) -> Reference:
         return Reference(
             np.array([xy[0], xy[1], z]),
             np.array([velocity_xy[0], velocity_xy[1], vz]),
             yaw_rad=0.0,  # the robot keeps its heading: wall sensing is body-relative
+            settle=settle,  # integrate a steady offset only where it settles on the goal
         )
 
     def reference_clearance_chords(self, t_s: float) -> float:

@@ -20,12 +20,11 @@ In flight the stand's calibrations are first referenced to the flying robot
 (:class:`~flapnav.flight.reference.FlightReference`, given as ``reference``): wingbeats the
 caller marks with a known clearance (``reference_clearance_chords``: the mission's
 REFERENCE hovers over the take-off pad) feed the reference and reach no detector (those
-marked 0, the rest of that manoeuvre, reach neither);
-until the reference has a wingbeat nothing is sensed; afterwards every wingbeat is corrected
-by it first. Online the flight software marks them from its mission; offline the recording's
-``reference_clearance_chords`` column does (a flight log has it), so the same wingbeats
-reach the same detectors in the same state. :attr:`sensed` says
-whether the last call fed a wingbeat to the detectors.
+marked 0, the rest of that manoeuvre, reach neither); until the reference has a wingbeat
+nothing is sensed; afterwards every wingbeat is corrected by it first. Online the flight
+software marks them from its mission; offline the recording's ``reference_clearance_chords``
+column does (a flight log has it), so the same wingbeats reach the same detectors in the
+same state. :attr:`sensed` says whether the last call fed a wingbeat to the detectors.
 """
 
 from __future__ import annotations
@@ -122,10 +121,8 @@ class Perception:
                     stats if bias is None else bias.correct(stats), reference_clearance_chords
                 )
                 return []
-            if reference_clearance_chords == 0.0:
-                return []
-            if reference.wingbeats == 0:
-                return []
+            if reference_clearance_chords == 0.0 or reference.wingbeats == 0:
+                return []  # the rest of the manoeuvre, or nothing referenced yet
             stats = reference.correct(stats)
         self.sensed = True
         return self.update_wingbeat(stats)

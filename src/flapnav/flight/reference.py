@@ -34,10 +34,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from flapnav.flight.calibration import GroundCalibration, WallBounds
+from flapnav.flight.calibration import FIT_CLEARANCE_CHORDS, GroundCalibration, WallBounds
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 
-FIT_CLEARANCE_CHORDS = 3.3  # where the wall calibration's free currents were measured
 MIN_DEPTH_GAIN, MAX_DEPTH_GAIN = 0.5, 2.0  # beyond these a fit amplifies noise, not depth
 
 

@@ -128,7 +128,7 @@ class FlightSoftware:
     def _perceive(self, frame: SensorFrame) -> None:
         """Feed perception; hand its wingbeat reports and events to the mission.
 
-        Wingbeats the mission flies at a known clearance (its REFERENCE hover and descent)
+        Wingbeats the mission flies at a known clearance (its two REFERENCE hovers)
         calibrate the in-flight reference (logged as ``reference_clearance_chords``, so that
         a replay of the log does the same); before it, nothing is sensed; after it, every
         wingbeat is corrected by it first."""
