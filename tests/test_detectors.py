@@ -18,7 +18,7 @@ import pytest
 import flapnav.flight
 from flapnav.experiments.trials import StandTrial, run_trials
 from flapnav.flight.calibration import GroundCalibration, WallBounds
-from flapnav.flight.collision import StrikeDetector
+from flapnav.flight.collision import StrikeDetector, balance, struck_in_flight
 from flapnav.flight.events import (
     ClearanceState,
     CollisionEvent,
@@ -29,6 +29,7 @@ from flapnav.flight.events import (
     event_json,
 )
 from flapnav.flight.ground import GroundDetector, invert_curve
+from flapnav.flight.navigation import ONE_WING_BALANCE
 from flapnav.flight.waveform import WingKinematics
 from flapnav.flight.wingbeat import HalfStroke, HalfStrokeStats, Wing, WingbeatStats, WingStats
 
@@ -223,6 +224,64 @@ def test_strike_confirmation_and_episodes() -> None:
     events = [e for k in range(40, 44) for e in detector.update(_stats(k, left_back))]
     assert [e.direction for e in events] == [Direction.BACK_LEFT]
     assert json_ok(events[0])
+
+
+def _rises(lf, lb, rf, rb) -> dict[tuple[Wing, HalfStroke], float]:
+    f, b = HalfStroke.FORWARD, HalfStroke.BACKWARD
+    return {(Wing.LEFT, f): lf, (Wing.LEFT, b): lb, (Wing.RIGHT, f): rf, (Wing.RIGHT, b): rb}
+
+
+def test_strikes_in_free_flight_gust_from_the_side_and_balance() -> None:
+    # medians of the touching wingbeat, flown into walls (collision.py): the left wing alone
+    touch_left = _rises(-0.4, 1.1, 0.8, -0.45)
+    assert struck_in_flight(touch_left, Wing.LEFT)
+    assert not struck_in_flight(touch_left, Wing.RIGHT)  # rocked up, not at the bound
+    assert balance(touch_left) > ONE_WING_BALANCE
+    # a touch flown backward: the other half falls further; the mirrored wing allows it
+    assert struck_in_flight(_rises(-1.1, 1.7, 2.1, -1.35), Wing.LEFT)
+    # both wings lopsided the same way with a deep fall (a pitch input): no strike
+    pitch = _rises(1.1, -1.4, 1.4, -1.4)
+    assert not struck_in_flight(pitch, Wing.LEFT) and not struck_in_flight(pitch, Wing.RIGHT)
+    # a gust from the side loads one wing and unloads the other on both halves
+    gust = _rises(1.4, -0.06, -1.9, -0.35)
+    assert not struck_in_flight(gust, Wing.LEFT)
+    # the stand's strike shape (the other half rises too), other wing at rest
+    assert struck_in_flight(_rises(0.6, 1.3, 0.0, 0.02), Wing.LEFT)
+    assert abs(balance(_rises(0.3, 0.7, 0.2, 0.75))) < ONE_WING_BALANCE  # both wings
+
+
+def test_wingbeats_with_a_changing_drive_are_not_judged() -> None:
+    bounds = WallBounds.default()
+    free = _free(bounds)
+    struck = dict(free)
+    for wing in Wing:
+        struck[wing, HalfStroke.BACKWARD] = 1.3 * bounds.bound_a(wing, HalfStroke.BACKWARD, 12.0)
+        fwd = bounds.bound_a(wing, HalfStroke.FORWARD, 12.0) - free[wing, HalfStroke.FORWARD]
+        struck[wing, HalfStroke.FORWARD] = free[wing, HalfStroke.FORWARD] + 0.6 * fwd
+    detector = StrikeDetector(bounds)
+    for k in range(3):
+        detector.update(_stats(k, free))
+    # the controller reacting: the bias jumps by 0.5 V, then the wings' amplitudes differ
+    jumped = dataclasses.replace(
+        _stats(3, struck),
+        left=dataclasses.replace(_stats(3, struck).left, bias_v=0.5),
+        right=dataclasses.replace(_stats(3, struck).right, bias_v=0.5),
+    )
+    assert not detector.steady_drive(jumped)
+    events = detector.update(jumped)
+    apart = _stats(4, struck)
+    apart = dataclasses.replace(
+        apart,
+        left=dataclasses.replace(apart.left, amplitude_v=12.4, bias_v=0.5),
+        right=dataclasses.replace(apart.right, bias_v=0.5),
+    )
+    assert not detector.steady_drive(apart)
+    events += detector.update(apart)
+    assert not events and detector._count(Wing.LEFT, HalfStroke.FORWARD) == 0
+    # steady again (after the bias has come back): the same wingbeats count
+    detector.update(_stats(5, free))
+    events = [e for k in range(6, 9) for e in detector.update(_stats(k, struck))]
+    assert [e.direction for e in events] == [Direction.FRONT]
 
 
 def json_ok(event) -> bool:

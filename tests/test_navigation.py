@@ -11,6 +11,7 @@ from flapnav.experiments.scoring import obstacle_errors_m, terrain_errors_m
 from flapnav.flight.events import ClearanceEstimate, ClearanceState, CollisionEvent, Direction
 from flapnav.flight.mission import Mission, MissionPlan, Phase
 from flapnav.flight.navigation import (
+    STRIKE_REACH_M,
     TerrainFollower,
     TerrainParams,
     WallAvoider,
@@ -74,8 +75,8 @@ def test_reference_altitude_is_slew_limited():
     assert z[-1] == pytest.approx(0.09)
 
 
-def strike(direction, t=5.0):
-    return CollisionEvent(t, direction, 1.5, HalfStroke.FORWARD, 10)
+def strike(direction, t=5.0, balance=None):
+    return CollisionEvent(t, direction, 1.5, HalfStroke.FORWARD, 10, balance=balance)
 
 
 def test_head_on_strike_retreats_and_shifts_then_rejoins_past_the_wall():
@@ -109,15 +110,25 @@ def test_side_strike_shifts_away_from_the_struck_side(direction, sign):
     assert np.sign(avoider.offset_m) == sign
 
 
-def test_sweep_of_a_strike_is_resolved_by_the_motion():
+def test_a_strike_in_flight_takes_its_sweep_from_the_travel_and_its_wing_from_the_balance():
     forward, sideways = np.array([1.0, 0.0]), np.array([0.0, 1.0])
-    # moving along body x: what it runs into is ahead, whichever sweep the currents said
-    assert resolve_direction(Direction.BACK_LEFT, forward, False) is Direction.FRONT_LEFT
-    assert resolve_direction(Direction.BACK, forward, False) is Direction.FRONT
-    assert resolve_direction(Direction.FRONT_RIGHT, -forward, False) is Direction.BACK_RIGHT
-    # retreating, or moving along body y: the sensed direction stands
-    assert resolve_direction(Direction.BACK_LEFT, forward, True) is Direction.BACK_LEFT
-    assert resolve_direction(Direction.BACK_LEFT, sideways, False) is Direction.BACK_LEFT
+    # moving along body x: what it runs into is ahead, whichever sweep the currents said;
+    # the balance says the wing: strongly positive the left, strongly negative the right
+    assert resolve_direction(strike(Direction.BACK_RIGHT, balance=2.5), forward) is (
+        Direction.FRONT_LEFT
+    )
+    assert resolve_direction(strike(Direction.BACK_LEFT, balance=-3.0), forward) is (
+        Direction.FRONT_RIGHT
+    )
+    assert resolve_direction(strike(Direction.FRONT_LEFT, balance=1.0), forward) is Direction.FRONT
+    assert resolve_direction(strike(Direction.FRONT, balance=-2.0), -forward) is (
+        Direction.BACK_RIGHT
+    )
+    # on a leg along body y, or with no balance: the sensed direction stands
+    assert resolve_direction(strike(Direction.BACK_LEFT, balance=3.0), sideways) is (
+        Direction.BACK_LEFT
+    )
+    assert resolve_direction(strike(Direction.BACK_LEFT), forward) is Direction.BACK_LEFT
 
 
 def test_head_on_strikes_keep_going_round_and_one_wing_strikes_shift_away_from_that_side():
@@ -132,13 +143,37 @@ def test_head_on_strikes_keep_going_round_and_one_wing_strikes_shift_away_from_t
         offsets.append(avoider.offset_m)
     # the left wing sends it right; head-on strikes (whichever sweep was sensed) further right
     assert offsets == pytest.approx([-0.08, -0.16, -0.24, -0.32])
-    # a right-wing strike: the obstacle is on that side now, back left
+    # one right-wing strike would turn the shift back: it keeps going (the struck wing is
+    # read wrong as often as right in free flight); a second in a row turns it back left
     avoider.on_collision(strike(Direction.FRONT_RIGHT, 20.0), position, travel, 0.27)
-    assert avoider.offset_m == pytest.approx(-0.24)
-    # at the largest offset a head-on strike tries the other way
-    for t in (23.0, 26.0, 29.0):
+    assert avoider.offset_m == pytest.approx(-0.40)
+    avoider.on_collision(strike(Direction.FRONT_RIGHT, 23.0), position, travel, 0.27)
+    assert avoider.offset_m == pytest.approx(-0.32)
+    # head-on strikes keep going that way (left)
+    for t in (26.0, 29.0):
         avoider.on_collision(strike(Direction.FRONT, t), position, travel, 0.27)
-    assert avoider.offset_m == pytest.approx(-0.40 + 0.08)
+    assert avoider.offset_m == pytest.approx(-0.16)
+
+
+def test_at_the_largest_offset_a_head_on_strike_turns_round_for_good():
+    avoider = WallAvoider()
+    travel, position = np.array([1.0, 0.0]), np.array([-0.08, 0.0, 0.05])
+    offsets = []
+    for k in range(7):
+        avoider.on_collision(strike(Direction.FRONT, 5.0 + 3 * k), position, travel, 0.27)
+        offsets.append(avoider.offset_m)
+    assert offsets == pytest.approx([0.08, 0.16, 0.24, 0.32, 0.40, 0.32, 0.24])
+
+
+def test_a_strike_is_placed_at_the_closest_approach_since_its_first_hit():
+    avoider = WallAvoider()
+    travel = np.array([1.0, 0.0])
+    # touched at x = -0.075, pushed back to -0.10 by the time the strike is confirmed
+    path = np.array([[-0.09, 0, 0.05], [-0.075, 0.01, 0.05], [-0.085, 0, 0.05], [-0.1, 0, 0.05]])
+    obstacle = avoider.on_collision(strike(Direction.BACK, balance=0.3), path, travel, 0.27)
+    assert obstacle.direction is Direction.FRONT  # moving forward: it was ahead
+    assert obstacle.x_m == pytest.approx(-0.075 + STRIKE_REACH_M[Direction.FRONT][0])
+    assert obstacle.y_m == pytest.approx(0.01)
 
 
 def test_an_offset_taken_near_the_goal_is_given_back_at_the_goal():

@@ -9,18 +9,16 @@ from flapnav.experiments.flight import FlightOptions, Status, fly
 from flapnav.world import load_world, surface_height_below
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open (issue 4/5): the ring now clears the ramp (slope margin), but seed 0 still "
-    "maps at 1.7 cm RMSE (seed 1: 0.2 cm): false strikes on the ramp (about 9) and the "
-    "retreats they cause",
-)
 def test_terrain_ramp_is_followed_and_mapped_within_a_centimetre(tmp_path):
     world = load_world("terrain")
     result = fly(world, tmp_path, FlightOptions(seed=0, sense=True))
     assert result.status == Status.REACHED_GOAL
+    # 10 seeds: 0.1-0.2 cm; before the map left out readings shallow in ground effect and
+    # the strike reference followed the sensed clearance, the drop's edge gave 1-2 cm
     assert result.metrics["terrain_rmse_m"] < 0.01
     assert result.metrics["collisions_true"] == 0
+    # leaving ground effect at the drop is not a strike (10 seeds: none)
+    assert result.metrics["collisions_detected"] == 0
     terrain = np.array(json.loads((tmp_path / "map.json").read_text())["terrain"])
     # the map climbs the ramp: samples above the plateau's height exist, and they are right
     high = terrain[terrain[:, 2] > 0.05]

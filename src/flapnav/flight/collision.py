@@ -15,14 +15,30 @@ half-strokes rises above its bound (ρ ≥ 1); the half-stroke with the larger r
 sweep met the wall, through the calibration's ``loaded_by``: on the simulated stand a wall
 met at the end of a sweep raises the current of the half-stroke that follows the impact
 most (the wing rebounds and the next sweep starts loaded), so it is measured, not assumed.
-A strike has a shape (:func:`strike_shaped`): it raises the struck wing's other half-stroke
-too, but less (stand: +6.4 % against +2.6 % at 10 V, +13 % against +10 % in a deep strike
-at 13 V). A change of ground clearance raises both halves alike (from 3.3 c̄ to out of ground
-effect both rise about 3 %, close to the 50 % bound); a head or tail wind raises one half
-and lowers the other. So a wing counts as struck at level L (1 for a strike, less for
-"strike-like") only when its loaded half-stroke rises to L, exceeds the other's rise by
-``LOPSIDED`` · L and the other rises by at least ``OTHER_RISE`` · L (in ρ, where the stand's
-strikes give 0.3-1 for the difference and 0.8-2 for the other half, the noise about 0.04).
+A strike has a shape (:func:`strike_shaped`). On the stand it raises the struck wing's other
+half-stroke too, but less (+6.4 % against +2.6 % at 10 V, +13 % against +10 % in a deep
+strike at 13 V). In free flight the body recoils from the touch, and in the touching
+wingbeat the other half-stroke falls (flown into a wall, median ρ: loaded half +1.0, other
+−0.4). A change of ground clearance raises both halves alike (the reference follows the
+sensed clearance, :attr:`FreeReference.ground_ratio`, so leaving ground effect is no rise);
+a 1 m/s head or tail wind raises one half and lowers the other by about 0.3. So a wing counts
+as struck at level L (1 for a strike, less for "strike-like") only when its loaded
+half-stroke rises to L, exceeds the other's rise by ``LOPSIDED`` · L and the other is not
+below ``OTHER_RISE`` · L (in ρ, where the stand's strikes give 0.3-1 for the difference and
+0.8-2 for the other half, the noise about 0.04 on the stand and 0.15 in flight). For a
+strike, the other wing must not fall on both half-strokes (its larger rise at least
+``OTHER_WING_FLOOR``): a wing that touches leaves the other wing at rest on the stand and
+rocks it up in one half-stroke in flight (in the touching wingbeat of 150 wall touches,
+never below 0), but a gust from the side that loads one wing unloads the other (ρ −0.3 to
+−2 on both halves).
+
+Wingbeats in which the drive itself changes a lot are not judged (no hit, no learning): the
+two wings' amplitudes more than ``max_differential_v`` apart or the bias moved by more than
+``max_bias_step_v`` since the last wingbeat. The controller reacts so to a touch, and the
+reaction moves current between the half-strokes by more than the touch did (flown into a
+wall: in the touching wingbeat the amplitudes differ by 0.05 V, the bias moves by 0.08 V
+(medians); in the next half second by up to 1.3 and 0.6 V (90th percentiles), and those
+wingbeats raised most of the confirmations, long after the touch and with the wrong wing).
 
 Confirmation against false positives (the paper allows several strikes at a spot): a
 (wing, sweep) pair must be struck in ``confirm_wingbeats`` of the last ``window_wingbeats``
@@ -45,13 +61,42 @@ from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 
 PAIRS = tuple((wing, sweep) for wing in Wing for sweep in HalfStroke)
 LOPSIDED = 0.2  # the loaded half-stroke's rise above the other's, per unit of level
-OTHER_RISE = 0.25  # the other half-stroke's own rise, per unit of level
+OTHER_RISE = -0.5  # the lowest the other half-stroke may go, per unit of level
+OTHER_WING_FLOOR = -0.2  # the lowest the other wing's larger rise may be in a strike
 
 
 def strike_shaped(rise_forward: float, rise_backward: float, level: float = 1.0) -> bool:
     """Whether one wing's half-stroke rises ρ are a strike's at ``level`` (module docstring)."""
     top, other = max(rise_forward, rise_backward), min(rise_forward, rise_backward)
     return top >= level and top - other >= LOPSIDED * level and other >= OTHER_RISE * level
+
+
+def struck_in_flight(rises: dict[tuple[Wing, HalfStroke], float], wing: Wing) -> bool:
+    """Whether ``wing`` counts as struck in this wingbeat (module docstring): a strike's
+    shape with the other wing not falling on both halves, or, in flight, a touch of this
+    wing alone: its loaded half at the bound and lopsided, and the other wing rocked up in
+    the opposite half (then this wing's other half may fall as far as it does)."""
+    f, b = HalfStroke.FORWARD, HalfStroke.BACKWARD
+    other = Wing.RIGHT if wing is Wing.LEFT else Wing.LEFT
+    fwd, bwd = rises[wing, f], rises[wing, b]
+    partner_fwd, partner_bwd = rises[other, f], rises[other, b]
+    if max(partner_fwd, partner_bwd) < OTHER_WING_FLOOR:
+        return False
+    if strike_shaped(fwd, bwd):
+        return True
+    top, bottom = max(fwd, bwd), min(fwd, bwd)
+    mirrored = (partner_bwd - partner_fwd) * (bwd - fwd) < 0.0
+    partner_lopsided = abs(partner_bwd - partner_fwd) >= LOPSIDED
+    return top >= 1.0 and top - bottom >= LOPSIDED and mirrored and partner_lopsided
+
+
+def balance(rises: dict[tuple[Wing, HalfStroke], float]) -> float:
+    """(ρ_backward − ρ_forward) of the left wing minus that of the right: which wing a touch
+    in free flight was (see the module docstring)."""
+    f, b = HalfStroke.FORWARD, HalfStroke.BACKWARD
+    return (rises[Wing.LEFT, b] - rises[Wing.LEFT, f]) - (
+        rises[Wing.RIGHT, b] - rises[Wing.RIGHT, f]
+    )
 
 
 def strike_like(rises: dict[tuple[Wing, HalfStroke], float], level: float) -> bool:
@@ -83,6 +128,9 @@ class FreeReference:
         self._cached: WingbeatStats | None = None
         self._cached_levels: tuple[dict, dict] = ({}, {})
         self.offset_a = dict.fromkeys(PAIRS, 0.0)
+        # per wing, the free current's ratio to the calibration's (3.3 c̄): set by the caller
+        # from the sensed clearance, so that leaving ground effect is not a rise
+        self.ground_ratio = dict.fromkeys(Wing, 1.0)
 
     @property
     def adapted_wingbeats(self) -> int:
@@ -96,9 +144,9 @@ class FreeReference:
             free, margin = {}, {}
             for wing, half in PAIRS:
                 entry = self.bounds.half(wing, half)
-                volts = stats.wing(wing).amplitude_v
-                free[wing, half] = entry.free_at_a(volts)
-                margin[wing, half] = fraction * (entry.strike_at_a(volts) - free[wing, half])
+                volts, ratio = stats.wing(wing).amplitude_v, self.ground_ratio[wing]
+                free[wing, half] = ratio * entry.free_at_a(volts)
+                margin[wing, half] = ratio * entry.margin_a(volts, fraction)
             self._cached, self._cached_levels = stats, (free, margin)
         return self._cached_levels
 
@@ -145,15 +193,21 @@ class StrikeDetector:
         baseline_wingbeats: float = 100.0,
         baseline_limit: float = 0.15,
         freeze_rise: float = 0.5,
+        max_differential_v: float = 0.25,
+        max_bias_step_v: float = 0.45,
     ) -> None:
         self.bounds = bounds or WallBounds.default()
+        self._max_differential = max_differential_v
+        self._max_bias_step = max_bias_step_v
+        self._previous: WingbeatStats | None = None
         self.reference = FreeReference(self.bounds, baseline_wingbeats, baseline_limit)
         self._confirm = confirm_wingbeats
         self._clear = clear_wingbeats
         self._freeze = freeze_rise
-        # per pair, the last window_wingbeats wingbeats fed: (index, time) of a hit, or None
+        # per pair, the last window_wingbeats wingbeats fed: (index, time, balance) of a hit,
+        # or None
         self._window = window_wingbeats
-        self._hits: dict[tuple[Wing, HalfStroke], deque[tuple[int, float] | None]] = {
+        self._hits: dict[tuple[Wing, HalfStroke], deque[tuple[int, float, float] | None]] = {
             pair: deque(maxlen=window_wingbeats) for pair in PAIRS
         }
         self._quiet = dict.fromkeys(Wing, 0)
@@ -166,9 +220,18 @@ class StrikeDetector:
         """ρ per (wing, half-stroke) for this wingbeat, against the present baseline."""
         return self.reference.rise(stats)
 
+    def steady_drive(self, stats: WingbeatStats) -> bool:
+        """Whether the drive changed little enough in this wingbeat to judge it."""
+        previous = self._previous
+        step = 0.0 if previous is None else abs(stats.left.bias_v - previous.left.bias_v)
+        differential = abs(stats.left.amplitude_v - stats.right.amplitude_v)
+        return differential <= self._max_differential and step <= self._max_bias_step
+
     def update(self, stats: WingbeatStats) -> list[CollisionEvent]:
         rises = self.rises(stats)
         self.last_rises = rises
+        steady = self.steady_drive(stats)
+        self._previous = stats
         struck: dict[tuple[Wing, HalfStroke], float] = {}
         calm_wings = []
         for wing in Wing:
@@ -176,7 +239,9 @@ class StrikeDetector:
             half = HalfStroke.FORWARD if fwd >= bwd else HalfStroke.BACKWARD
             top = max(fwd, bwd)
             sweep = self.bounds.half(wing, half).loaded_by
-            if strike_shaped(fwd, bwd):
+            if not steady:
+                continue
+            if struck_in_flight(rises, wing):
                 struck[wing, sweep] = top
                 self._sensed[wing, sweep] = half
             if not strike_shaped(fwd, bwd, self._freeze) and not self._active[wing]:
@@ -185,7 +250,7 @@ class StrikeDetector:
             self.reference.adapt(stats, tuple(calm_wings))
         for pair in PAIRS:
             hit = pair in struck and not self._active[pair[0]]  # an episode spends its hits
-            self._hits[pair].append((stats.index, stats.t_s) if hit else None)
+            self._hits[pair].append((stats.index, stats.t_s, balance(rises)) if hit else None)
             if hit:
                 self._strength[pair] = max(self._strength[pair], struck[pair])
         for wing in Wing:
@@ -224,9 +289,10 @@ class StrikeDetector:
             # the first counted wingbeat of the pairs within the window's span of wingbeats:
             # the likeliest moment of contact
             oldest = stats.index - self._window
-            impact = min(
-                (h[1] for p in pairs for h in self._hits[p] if h is not None and h[0] > oldest),
-                default=stats.t_s,
+            first = min(
+                (h for p in pairs for h in self._hits[p] if h is not None and h[0] > oldest),
+                key=lambda h: h[1],
+                default=(stats.index, stats.t_s, balance(self.last_rises)),
             )
             for wing in wings:
                 self._active[wing] = True
@@ -238,7 +304,8 @@ class StrikeDetector:
                     self._strength[strongest],
                     self._sensed[strongest],
                     stats.index,
-                    impact,
+                    first[1],
+                    first[2],
                 )
             )
         return events

@@ -83,7 +83,9 @@ class CollisionEvent:
     at the bound); ``half_stroke``: the half-stroke whose current rose (see collision.py);
     ``impact_t_s``: the end of the first wingbeat that counted toward the confirmation, the
     likeliest moment of contact (confirmation comes later, when the robot may have bounced
-    away and the wingbeats after an impact load the half-strokes too)."""
+    away and the wingbeats after an impact load the half-strokes too); ``balance``: that
+    wingbeat's :func:`~flapnav.flight.collision.balance`, which says the wing in free flight
+    (:func:`~flapnav.flight.navigation.resolve_direction`)."""
 
     t_s: float
     direction: Direction
@@ -91,6 +93,7 @@ class CollisionEvent:
     half_stroke: HalfStroke
     wingbeat: int
     impact_t_s: float | None = None
+    balance: float | None = None
 
     kind = EventKind.COLLISION
 
@@ -172,6 +175,7 @@ def event_json(event: Event) -> dict[str, Any]:
             half_stroke=event.half_stroke.value,
             strength=_round(event.strength, 3),
             impact_t=None if event.impact_t_s is None else _round(event.impact_t_s, 4),
+            balance=_round(event.balance, 3),
             wingbeat=event.wingbeat,
         )
     elif isinstance(event, GroundEvent):

@@ -14,7 +14,6 @@ mission's clearance above the ground.
 
 from __future__ import annotations
 
-import bisect
 import collections
 import enum
 import itertools
@@ -36,6 +35,9 @@ from flapnav.flight.navigation import (
 TOUCHDOWN_MARGIN_M = 0.003  # back within this of the resting height: landed
 HELD_UP_M = 0.015  # this far above a descending reference, the robot is standing on something
 LAND_SEARCH_M = 0.08  # how far below the believed resting height a landing goes looking
+# a strike is placed at the robot's closest approach, in the sensed direction, over the
+# positions since its first counted wingbeat (less this: the wingbeat's own span)
+IMPACT_MARGIN_S = 0.05
 
 
 class Phase(enum.IntEnum):
@@ -94,7 +96,7 @@ class Mission:
         self.terrain = TerrainFollower(plan.terrain, plan.chord_m)
         self.avoider = WallAvoider(plan.avoid)
         self._position = np.zeros(3)
-        # the last second or so of estimated positions, for placing strikes at their impact
+        # the last 1.6 s of estimated positions (control ticks), for placing strikes
         self._track: collections.deque[tuple[float, np.ndarray]] = collections.deque(maxlen=800)
 
     # --- perception's reports -------------------------------------------------------------
@@ -108,13 +110,9 @@ class Mission:
         if not self.plan.avoid_walls or self.phase not in (Phase.ROUTE, Phase.HOVER):
             return None
         _, travel = self._point(self.progress_m)
-        at = self._position
-        if event.impact_t_s is not None and self._track:
-            # where the robot was at the impact, not where it has bounced to since
-            times = [t for t, _ in self._track]
-            k = min(bisect.bisect_right(times, event.impact_t_s), len(times) - 1)
-            at = self._track[k][1]
-        return self.avoider.on_collision(event, at, travel, self.progress_m)
+        since = event.t_s if event.impact_t_s is None else event.impact_t_s - IMPACT_MARGIN_S
+        path = [p for t, p in self._track if t >= since] or [self._position]
+        return self.avoider.on_collision(event, np.array(path), travel, self.progress_m)
 
     # --- geometry -------------------------------------------------------------------------
     def _point(self, distance_m: float) -> tuple[np.ndarray, np.ndarray]:

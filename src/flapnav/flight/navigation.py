@@ -12,9 +12,13 @@ estimate, collision events) and asked by the mission for its share of the refere
   slope (from the recent readings) the landing ring's leading edge is nearer the ground
   than the body, so the mission adds ring reach × slope to the clearance. This is the only
   source of altitude over unknown terrain: the flight software never knows the terrain.
+  Its samples (the map, and the slope) are the readings deeper in ground effect than
+  ``map_max_chords`` that the belief's plausibility limit left as they were.
 - `WallAvoider`: on a confirmed strike, retreat opposite to the sensed direction, shift the
   route sideways (away from the obstacle; head-on strikes shift to one side and switch side
-  if struck there too), and rejoin the route once past the strike point.
+  if struck there too; turning an ongoing shift back takes two one-wing strikes in a row),
+  and rejoin the route once past the strike point. A strike is placed at the robot's
+  closest approach in the sensed direction since its first counted wingbeat.
 
 The robot keeps its heading (yaw 0: body axes = world axes), so a sensed direction is also a
 world direction.
@@ -28,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flapnav.flight.events import ClearanceEstimate, ClearanceState, CollisionEvent, Direction
-from flapnav.flight.wingbeat import HalfStroke
+from flapnav.flight.wingbeat import HalfStroke, Wing
 
 # Where a strike most likely was, from the body origin (body frame, m): the struck wing's
 # reach in the sensed sweep (a wing of 70 mm from a 14 mm shoulder stopped near 60° of its
@@ -43,21 +47,35 @@ STRIKE_REACH_M: dict[Direction, tuple[float, float]] = {
 }
 
 
-def resolve_direction(direction: Direction, travel: np.ndarray, retreating: bool) -> Direction:
-    """The sensed direction with its sweep (fore/aft) part set by the motion.
+ONE_WING_BALANCE = 1.9  # |balance| from which a strike in flight was one wing's
 
-    Which wing was struck is sure (one motor each); which sweep is not: in flight an impact
-    rocks and turns the body for a second, and those wingbeats load the other sweep as much
-    as the impact loaded its own (over six wall flights a wall dead ahead read ``back*`` in
-    three events of four). A robot moving along its route with a body-x component runs into
-    what is ahead of it, so the sweep is the one facing the travel; while it retreats, or
-    when it moves sideways in the body frame (a route leg along body y), the sensed sweep is
-    kept."""
+
+def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
+    """The direction of a strike in flight: the sweep from the route's travel, the wing(s)
+    from the strike's balance.
+
+    On the stand a strike raises the struck wing's loaded half-stroke most, which tells the
+    wing and the sweep. In flight the body recoils from the touch and rocks the other wing,
+    and then the controller reacts; the raw direction is right about one time in three.
+    Flown into walls from six directions (``flapnav strikes``), the touching wingbeat's
+    balance (ρ_backward − ρ_forward of the left wing minus the right's) says the wing,
+    whichever the sweep: from about +2 to +3.3 for the left wing alone, −2 to −3.3 for the
+    right, mostly within ±1.9 when both touch. The sweep it cannot say; but a robot flying a
+    route leg with a body-x component runs into what is ahead of it (behind it, flying
+    backward), also when the strike is confirmed while it backs off (confirmation can come
+    a second after the touch that started the retreat). On a leg along body y, or without a
+    balance, the sensed direction stands."""
     along = float(travel[0])
-    if retreating or abs(along) < 0.3:
-        return direction
+    if abs(along) < 0.3 or event.balance is None:
+        return event.direction
     sweep = HalfStroke.FORWARD if along > 0 else HalfStroke.BACKWARD
-    return Direction.of(direction.wings, sweep)
+    if event.balance >= ONE_WING_BALANCE:
+        wings = frozenset((Wing.LEFT,))
+    elif event.balance <= -ONE_WING_BALANCE:
+        wings = frozenset((Wing.RIGHT,))
+    else:
+        wings = frozenset(Wing)
+    return Direction.of(wings, sweep)
 
 
 def direction_vector(direction: Direction) -> np.ndarray:
@@ -75,6 +93,10 @@ class TerrainParams:
     # nor readings above this: the curve flattens toward its ceiling, and a current a few
     # tenths of a per cent off (drive changes, referencing) reads as ground there
     max_reading_chords: float = 4.2
+    # the map takes only readings deeper in ground effect (a quarter of its depth left): in
+    # flight, out of ground effect, the current reads as 3.6-4.0 c̄ (a forward or sinking
+    # robot draws a little less than the stand's far field)
+    map_max_chords: float = 3.5
     confirm_readings: int = 6  # consecutive good readings that confirm the ground
     search_clearance_chords: float = 5.5  # ground search starts out of ground effect
     reference_s: float = 1.5  # hold there (far field), then descend to the clearance (reference)
@@ -149,7 +171,8 @@ class TerrainFollower:
             and estimate.clearance_chords <= p.max_reading_chords
         )
         if usable:
-            ground = self._plausible(stroke_plane_z_m - estimate.clearance_m, xy_m)
+            reading = stroke_plane_z_m - estimate.clearance_m
+            ground = self._plausible(reading, xy_m)
             if self.ground_z is None:
                 self.ground_z = ground
             else:
@@ -157,15 +180,16 @@ class TerrainFollower:
             self.good_readings += 1
             if self.good_readings >= p.confirm_readings:
                 self.confirmed = True
-            self.samples.append(
-                TerrainSample(
-                    estimate.t_s,
-                    float(xy_m[0]),
-                    float(xy_m[1]),
-                    ground,
-                    estimate.uncertainty_chords * c,
+            if estimate.clearance_chords <= p.map_max_chords and ground == reading:
+                self.samples.append(
+                    TerrainSample(
+                        estimate.t_s,
+                        float(xy_m[0]),
+                        float(xy_m[1]),
+                        ground,
+                        estimate.uncertainty_chords * c,
+                    )
                 )
-            )
             return
         self.good_readings = 0
         if self.ground_z is None:
@@ -275,21 +299,33 @@ class WallAvoider:
     _pass_progress_m: float = -math.inf
     _last_strike_s: float = -math.inf
     _preferred_side: float = 1.0
+    _contrary_strikes: int = 0  # one-wing strikes in a row that would turn the shift back
 
     def on_collision(
         self,
         event: CollisionEvent,
-        position_m: np.ndarray,
+        path_m: np.ndarray,
         travel: np.ndarray,
         progress_m: float,
     ) -> Obstacle:
         """Record the strike and start the avoidance manoeuvre.
 
-        The direction is first resolved against the motion (:func:`resolve_direction`).
+        ``path_m``: the believed positions (N × 3, or one position) since the strike's first
+        counted wingbeat. The direction is first resolved against the motion
+        (:func:`resolve_direction`); the strike is placed from the position farthest along
+        it, the closest approach: the robot touched there and was pushed back (the
+        confirming wingbeats may come a second later, after the touch).
         The sideways shift goes away from the struck side when one wing was struck; a
         strike of both wings (head-on) keeps going the way the robot already shifted, until
-        the largest offset, then tries the other side."""
-        direction = resolve_direction(event.direction, travel, self.retreating(event.t_s))
+        the largest offset, then tries the other side. A one-wing strike that would turn an
+        ongoing shift back needs a second in a row: in free flight the struck wing is read
+        wrong about as often as right (the touch rocks the body, which loads the other
+        wing too), and going round an obstacle's edge the inner wing, the one that says
+        "keep going", is the one that touches."""
+        direction = resolve_direction(event, travel)
+        toward = direction_vector(direction)
+        path = np.atleast_2d(np.asarray(path_m, dtype=float))
+        position_m = path[int(np.argmax(path[:, :2] @ toward))]
         reach = STRIKE_REACH_M[direction]
         obstacle = Obstacle(
             event.t_s,
@@ -302,18 +338,21 @@ class WallAvoider:
         if event.t_s - self._last_strike_s < self.params.min_interval_s:
             return obstacle
         self._last_strike_s = event.t_s
-        toward = direction_vector(direction)
         self._retreat_target = position_m[:2] - self.params.retreat_m * toward
         self._retreat_until_s = event.t_s + self.params.retreat_s
         left = np.array([-travel[1], travel[0]])
         lateral = float(toward @ left)  # > 0: the obstacle is to the left of travel
         limit = self.params.max_offset_m
-        if abs(lateral) > 0.3:  # one wing struck: away from that side
-            self._preferred_side = -math.copysign(1.0, lateral)
+        away = -math.copysign(1.0, lateral)
+        one_wing = abs(lateral) > 0.3
+        turning_back = self.offset_m != 0.0 and away != self._preferred_side
+        self._contrary_strikes = self._contrary_strikes + 1 if one_wing and turning_back else 0
+        if one_wing and (not turning_back or self._contrary_strikes >= 2):
+            self._preferred_side = away  # one wing struck: away from that side
+            self._contrary_strikes = 0
         elif abs(self.offset_m) >= limit - 1e-9:
             self._preferred_side = -math.copysign(1.0, self.offset_m)  # no way round there
-        elif self.offset_m != 0.0:
-            self._preferred_side = math.copysign(1.0, self.offset_m)  # keep going round
+        # otherwise keep going round the way it goes
         side = self._preferred_side
         self.offset_m = float(np.clip(self.offset_m + side * self.params.shift_m, -limit, limit))
         self._pass_progress_m = progress_m + float(toward @ travel) * 0.065

@@ -79,6 +79,7 @@ class Perception:
         self.reference = reference
         self.sensed = False
         self.bias_response = ground.bias_response
+        self.ground_calibration = ground
         self.ground = GroundDetector(ground)
         self.strikes = StrikeDetector(bounds)
         self.gusts = GustDetector(bounds)
@@ -150,6 +151,29 @@ class Perception:
             for w in (stats.left, stats.right)
         )
 
+    def ground_ratio(self, stats: WingbeatStats) -> dict[Wing, float]:
+        """Per wing, the cycle-mean current expected at the sensed clearance over that at
+        the wall calibration's 3.3 c̄ (its free currents are at 3.3 c̄): 1 until the ground
+        detector has an estimate and at or below 3.3 c̄ (nearer the ground the current only
+        falls), the far field's ratio above the curve's ceiling. With the flight reference's
+        ground-effect depth k when there is one."""
+        estimate, cal = self.ground.estimate, self.ground_calibration
+        if estimate is None:
+            return dict.fromkeys(Wing, 1.0)
+        far = max(cal.clearances_chords)
+        fit = cal.fit_clearance_chords
+        sensed = far if estimate.clearance_chords is None else estimate.clearance_chords
+        clearance = max(sensed, fit)
+        ratios = {}
+        for w, wing in enumerate(Wing):
+            volts = stats.wing(wing).amplitude_v
+            far_a = cal.current_at_a(wing, volts, far)
+            depth = 1.0 if self.reference is None else float(self.reference.depth_gain[w])
+            here = far_a - depth * (far_a - cal.current_at_a(wing, volts, clearance))
+            at_fit = far_a - depth * (far_a - cal.threshold_a(wing, volts))
+            ratios[wing] = here / at_fit
+        return ratios
+
     def update_wingbeat(self, stats: WingbeatStats) -> list[Event]:
         """Feed one completed wingbeat to the detectors (bias-corrected first)."""
         if stats.index < self.settle_wingbeats or not self.calibrated(stats):
@@ -159,6 +183,7 @@ class Perception:
             return []
         if self.bias_response is not None:
             stats = self.bias_response.correct(stats)
+        self.strikes.reference.ground_ratio = self.ground_ratio(stats)
         events: list[Event] = []
         events += self.strikes.update(stats)
         events += self.gusts.update(stats)
