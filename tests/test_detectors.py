@@ -102,12 +102,9 @@ def test_no_false_events_on_free_stand_runs() -> None:
     assert not wrong
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open (issue 4): with the recalibrated compliant-wing bounds 35/40 gusts are "
-    "classified from the right side (no collisions), short of 90 %",
-)
 def test_gusts_are_gusts_and_never_collisions() -> None:
+    # 40/40 since the free currents follow the sensed clearance (out of ground effect at
+    # 8 V they sat near the strike shape's level and reset every confirmation)
     trials = [
         StandTrial(v, c, 80, wind_from=side, wind_start_s=1.0, wind_duration_s=1.0)
         for v in (8.0, 10.0, 12.0, 14.0, 15.0)

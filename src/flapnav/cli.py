@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from flapnav.argtypes import positive
 from flapnav.config import ConfigError
 
 EXIT_BAD_INPUT = 2
@@ -21,19 +21,6 @@ EXIT_BAD_INPUT = 2
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2, no usage dump
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
-
-
-def _positive(kind: type):
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not (math.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"{text!r} must be a positive finite number")
-        return value
-
-    return parse
 
 
 def _add_params(parser: argparse.ArgumentParser) -> None:
@@ -143,13 +130,13 @@ def build_parser() -> argparse.ArgumentParser:
     from flapnav.sim.rig import WALL_SIDES
 
     p = sub.add_parser("stand", help="the robot on the force/torque test stand")
-    p.add_argument("--clearance-chords", type=_positive(float), default=3.3)
+    p.add_argument("--clearance-chords", type=positive(float), default=3.3)
     p.add_argument("--far", action="store_true", help="no ground at all (far field)")
-    p.add_argument("--voltage", type=_positive(float), default=12.0, help="drive amplitude, V")
-    p.add_argument("--wingbeats", type=_positive(int), default=60)
-    p.add_argument("--frequency-hz", type=_positive(float), default=None)
+    p.add_argument("--voltage", type=positive(float), default=12.0, help="drive amplitude, V")
+    p.add_argument("--wingbeats", type=positive(int), default=60)
+    p.add_argument("--frequency-hz", type=positive(float), default=None)
     p.add_argument("--wall-side", choices=WALL_SIDES, default=None)
-    p.add_argument("--wall-distance-m", type=_positive(float), default=None)
+    p.add_argument("--wall-distance-m", type=positive(float), default=None)
     p.add_argument("--out", type=Path, required=True)
     _add_params(p)
     p.set_defaults(run=_cmd_stand)
@@ -162,9 +149,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("fly", help="fly a world and leave its run folder")
     p.add_argument("world", help="built-in scenario (hover, terrain, ...) or a world TOML path")
-    p.add_argument("--duration", type=_positive(float), default=None, help="hover for S seconds")
+    p.add_argument("--duration", type=positive(float), default=None, help="hover for S seconds")
     p.add_argument("--randomize", action="store_true", help="randomise the robot (masses, ...)")
-    p.add_argument("--flights", type=_positive(int), default=1, help="flights merged in one map")
+    p.add_argument("--flights", type=positive(int), default=1, help="flights merged in one map")
     p.add_argument(
         "--no-sensing",
         action="store_true",
@@ -179,8 +166,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="simulation cost against bare MuJoCo stepping")
     p.add_argument("--world", default="hover")
-    p.add_argument("--seconds", type=_positive(float), default=10.0, help="simulated time")
-    p.add_argument("--repeats", type=_positive(int), default=3)
+    p.add_argument("--seconds", type=positive(float), default=10.0, help="simulated time")
+    p.add_argument("--repeats", type=positive(int), default=3)
     p.add_argument(
         "--sweep-trials",
         type=int,
@@ -197,10 +184,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_sense_parser(sub)
 
     from flapnav.experiments.report import add_report_parser
+    from flapnav.experiments.strikes import add_strikes_parser
     from flapnav.experiments.sweep import add_sweep_parser
     from flapnav.experiments.video import add_video_parser
 
     add_sweep_parser(sub)
+    add_strikes_parser(sub)
     add_video_parser(sub)
     add_report_parser(sub)
     return parser

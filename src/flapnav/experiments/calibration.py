@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from flapnav import __version__
+from flapnav.argtypes import positive
 from flapnav.config import ConfigError
 from flapnav.experiments.executor import Task, run_tasks
 from flapnav.flight.calibration import (
@@ -545,16 +546,6 @@ def calibrate_wall(
 
 
 # --- command line ----------------------------------------------------------------------------
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be at least 1")
-    return value
-
-
 def _voltage(text: str) -> float:
     try:
         value = float(text)
@@ -624,7 +615,7 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
         q = which.add_parser(name, help=text)
         q.add_argument("--out", type=Path, required=True)
         q.add_argument(
-            "--workers", type=_positive_int, default=None, help="processes (default: all cores)"
+            "--workers", type=positive(int), default=None, help="processes (default: all cores)"
         )
         q.add_argument("--seed", type=int, default=0, help="base random seed (default 0)")
         q.add_argument(

@@ -55,6 +55,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 import flapnav
+from flapnav.argtypes import positive
 from flapnav.config import ConfigError
 from flapnav.experiments.executor import Task, TaskError, run_tasks, task_seeds
 from flapnav.experiments.flight import FlightOptions, fly
@@ -619,35 +620,17 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def add_sweep_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``flapnav sweep WORLD --trials N --workers K [--backend local|ray] --out DIR``."""
 
-    def positive_int(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        if value < 1:
-            raise argparse.ArgumentTypeError(f"{text!r} must be at least 1")
-        return value
-
-    def positive_float(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not (math.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"{text!r} must be a positive finite number")
-        return value
-
     p = sub.add_parser("sweep", help="Monte Carlo flights of a world (domain randomisation)")
     p.add_argument("world", help="built-in scenario (hover, corridor, ...) or a world TOML path")
-    p.add_argument("--trials", type=positive_int, required=True)
+    p.add_argument("--trials", type=positive(int), required=True)
     p.add_argument(
-        "--workers", type=positive_int, default=None, help="processes (default: all cores)"
+        "--workers", type=positive(int), default=None, help="processes (default: all cores)"
     )
     p.add_argument("--backend", choices=BACKENDS, default="local")
     p.add_argument("--out", type=Path, required=True, help="sweep folder (resumed if present)")
     p.add_argument("--seed", type=int, default=0, help="base seed of the trials (default 0)")
-    p.add_argument("--duration", type=positive_float, default=None, help="hover for S seconds")
-    p.add_argument("--time-limit-s", type=positive_float, default=None)
+    p.add_argument("--duration", type=positive(float), default=None, help="hover for S seconds")
+    p.add_argument("--time-limit-s", type=positive(float), default=None)
     p.add_argument("--no-sensing", action="store_true", help="fly without wing-loading sensing")
     p.add_argument("--no-figures", action="store_true", help="no per-trial figures")
     p.add_argument("--params", type=Path, help="TOML file overriding robot parameters")

@@ -30,7 +30,10 @@ strike, the other wing must not fall on both half-strokes (its larger rise at le
 ``OTHER_WING_FLOOR``): a wing that touches leaves the other wing at rest on the stand and
 rocks it up in one half-stroke in flight (in the touching wingbeat of 150 wall touches,
 never below 0), but a gust from the side that loads one wing unloads the other (ρ −0.3 to
-−2 on both halves).
+−2 on both halves). A touch of one wing flown backward drops that wing's other half further
+(to −1.1 to −1.4): when the other wing is rocked up in its opposite half-stroke, lopsided by
+``LOPSIDED`` · L (the mirrored pattern of a one-wing recoil; pitch inputs load both wings the
+same way), the loaded half at L and lopsided is enough (:func:`struck_in_flight`).
 
 Wingbeats in which the drive itself changes a lot are not judged (no hit, no learning): the
 two wings' amplitudes more than ``max_differential_v`` apart or the bias moved by more than
@@ -39,6 +42,15 @@ reaction moves current between the half-strokes by more than the touch did (flow
 wall: in the touching wingbeat the amplitudes differ by 0.05 V, the bias moves by 0.08 V
 (medians); in the next half second by up to 1.3 and 0.6 V (90th percentiles), and those
 wingbeats raised most of the confirmations, long after the touch and with the wrong wing).
+
+Which wing touched, in flight (:func:`balance`): the touching wingbeat's (ρ_backward −
+ρ_forward) of the left wing minus that of the right. Flown into walls from six directions
+(``flapnav strikes``), a touch of the left wing alone gives about +2 to +6, of the right
+alone −2 to −6, whatever the sweep; both wings mostly within ±1.9, though a head-on touch
+in which one wing leads can reach ±4. Each event carries the balance of its first counted
+wingbeat; the flight software turns it into the wing(s), and the sweep it takes from its
+travel (:func:`~flapnav.flight.navigation.resolve_direction`). The event's own direction
+stays the stand's reading.
 
 Confirmation against false positives (the paper allows several strikes at a spot): a
 (wing, sweep) pair must be struck in ``confirm_wingbeats`` of the last ``window_wingbeats``
@@ -71,23 +83,25 @@ def strike_shaped(rise_forward: float, rise_backward: float, level: float = 1.0)
     return top >= level and top - other >= LOPSIDED * level and other >= OTHER_RISE * level
 
 
-def struck_in_flight(rises: dict[tuple[Wing, HalfStroke], float], wing: Wing) -> bool:
-    """Whether ``wing`` counts as struck in this wingbeat (module docstring): a strike's
-    shape with the other wing not falling on both halves, or, in flight, a touch of this
-    wing alone: its loaded half at the bound and lopsided, and the other wing rocked up in
-    the opposite half (then this wing's other half may fall as far as it does)."""
+def struck_in_flight(
+    rises: dict[tuple[Wing, HalfStroke], float], wing: Wing, level: float = 1.0
+) -> bool:
+    """Whether ``wing`` counts as struck at ``level`` in this wingbeat (module docstring): a
+    strike's shape with the other wing not falling on both halves, or, in flight, a touch of
+    this wing alone: its loaded half at the level and lopsided, and the other wing rocked up
+    in the opposite half (then this wing's other half may fall as far as it does)."""
     f, b = HalfStroke.FORWARD, HalfStroke.BACKWARD
     other = Wing.RIGHT if wing is Wing.LEFT else Wing.LEFT
     fwd, bwd = rises[wing, f], rises[wing, b]
     partner_fwd, partner_bwd = rises[other, f], rises[other, b]
-    if max(partner_fwd, partner_bwd) < OTHER_WING_FLOOR:
+    if max(partner_fwd, partner_bwd) < OTHER_WING_FLOOR * level:
         return False
-    if strike_shaped(fwd, bwd):
+    if strike_shaped(fwd, bwd, level):
         return True
     top, bottom = max(fwd, bwd), min(fwd, bwd)
     mirrored = (partner_bwd - partner_fwd) * (bwd - fwd) < 0.0
-    partner_lopsided = abs(partner_bwd - partner_fwd) >= LOPSIDED
-    return top >= 1.0 and top - bottom >= LOPSIDED and mirrored and partner_lopsided
+    partner_lopsided = abs(partner_bwd - partner_fwd) >= LOPSIDED * level
+    return top >= level and top - bottom >= LOPSIDED * level and mirrored and partner_lopsided
 
 
 def balance(rises: dict[tuple[Wing, HalfStroke], float]) -> float:
@@ -100,11 +114,8 @@ def balance(rises: dict[tuple[Wing, HalfStroke], float]) -> float:
 
 
 def strike_like(rises: dict[tuple[Wing, HalfStroke], float], level: float) -> bool:
-    """Whether some wing's rises ρ are a strike's shape at ``level`` of its bound."""
-    return any(
-        strike_shaped(rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD], level)
-        for wing in Wing
-    )
+    """Whether some wing counts as struck at ``level`` of its bound (:func:`struck_in_flight`)."""
+    return any(struck_in_flight(rises, wing, level) for wing in Wing)
 
 
 class FreeReference:
@@ -283,29 +294,34 @@ class StrikeDetector:
                 other = Wing.RIGHT if ready[0] is Wing.LEFT else Wing.LEFT
                 if not self._active[other] and self._count(other, sweep) >= half_confirm:
                     ready.append(other)
-            wings = frozenset(ready)
-            pairs = [(w, sweep) for w in wings]
-            strongest = max(pairs, key=lambda p: self._strength[p])
-            # the first counted wingbeat of the pairs within the window's span of wingbeats:
-            # the likeliest moment of contact
-            oldest = stats.index - self._window
-            first = min(
-                (h for p in pairs for h in self._hits[p] if h is not None and h[0] > oldest),
-                key=lambda h: h[1],
-                default=(stats.index, stats.t_s, balance(self.last_rises)),
-            )
-            for wing in wings:
-                self._active[wing] = True
-                self._hits[wing, sweep].clear()  # these hits are spent on this event
-            events.append(
-                CollisionEvent(
-                    stats.t_s,
-                    Direction.of(wings, sweep),
-                    self._strength[strongest],
-                    self._sensed[strongest],
-                    stats.index,
-                    first[1],
-                    first[2],
-                )
-            )
+            events.append(self._event(stats, frozenset(ready), sweep))
         return events
+
+    def _event(
+        self, stats: WingbeatStats, wings: frozenset[Wing], sweep: HalfStroke
+    ) -> CollisionEvent:
+        """The event of ``wings`` struck in ``sweep``; their hits are spent and their
+        episodes begin."""
+        pairs = [(w, sweep) for w in wings]
+        strongest = max(pairs, key=lambda p: self._strength[p])
+        # the first counted wingbeat of the pairs within the window's span of wingbeats:
+        # the likeliest moment of contact
+        oldest = stats.index - self._window
+        first = min(
+            (h for p in pairs for h in self._hits[p] if h is not None and h[0] > oldest),
+            key=lambda h: h[1],
+            default=(stats.index, stats.t_s, balance(self.last_rises)),
+        )
+        for wing in wings:
+            self._active[wing] = True
+        for pair in pairs:
+            self._hits[pair].clear()  # these hits are spent on this event
+        return CollisionEvent(
+            stats.t_s,
+            Direction.of(wings, sweep),
+            self._strength[strongest],
+            self._sensed[strongest],
+            stats.index,
+            first[1],
+            first[2],
+        )

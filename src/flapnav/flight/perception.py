@@ -183,7 +183,9 @@ class Perception:
             return []
         if self.bias_response is not None:
             stats = self.bias_response.correct(stats)
-        self.strikes.reference.ground_ratio = self.ground_ratio(stats)
+        ratio = self.ground_ratio(stats)
+        self.strikes.reference.ground_ratio = ratio
+        self.gusts.reference.ground_ratio = ratio
         events: list[Event] = []
         events += self.strikes.update(stats)
         events += self.gusts.update(stats)

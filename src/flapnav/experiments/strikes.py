@@ -1,0 +1,241 @@
+"""``flapnav strikes``: the free-flight strike battery.
+
+The stand battery holds the body still; in flight the body recoils from a touch and the
+controller reacts, which is where the direction of a strike is hard to read (see
+:mod:`flapnav.flight.collision`). This battery flies the robot, with wing-loading sensing
+and nothing else to feel with, into a wall from each of the six directions:
+
+- ``front`` / ``back``: a 0.30 m wide wall across the route, flown forward (+x) or
+  backward (−x; the robot keeps its heading, so a route toward −x is flown backward);
+- ``front-left`` ... ``back-right``: the same wall moved sideways so that its edge lies on
+  the route's centre line: only the wing on that side reaches it.
+
+The route starts 0.15 m before the wall's face and ends beyond it; each flight lasts
+``time_limit_s`` (the take-off, the in-flight reference and about five seconds at the
+wall). A flight is scored from its log's truth (scoring only): the first touch's wing(s)
+(both when the other wing touches within ``BOTH_WINGS_S``) and sweep (the touching wing's
+stroke angle: positive ahead); the robot's answer is its first obstacle in ``map.json``
+(what the flight software believed: the direction resolved by travel and balance,
+:func:`~flapnav.flight.navigation.resolve_direction`), and the perception's raw direction
+(its first collision event) is kept beside it.
+
+Writes ``DIR/strike_battery.csv`` (one row per flight), ``DIR/summary.json`` (rates overall
+and per direction), ``DIR/strike_battery.png`` (what was sensed against what was struck) and
+each flight's run folder ``DIR/<direction>-<k>/`` (flight k's seed is the k-th of the base
+seed's children, :func:`~flapnav.experiments.executor.task_seeds`, as in a sweep).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from flapnav import __version__
+from flapnav.argtypes import positive
+from flapnav.experiments.executor import Task, run_tasks
+from flapnav.experiments.flight import FlightOptions, fly
+from flapnav.flight.events import Direction
+from flapnav.logs import read_log, write_json_atomic
+from flapnav.world import World, parse_world
+
+DIRECTIONS = tuple(d.value for d in Direction)
+WALL_WIDTH_M = 0.30
+WALL_THICKNESS_M = 0.02
+WALL_HEIGHT_M = 0.6096
+APPROACH_M = 0.15  # from the start to the wall's face
+TIME_LIMIT_S = 16.0
+BOTH_WINGS_S = 0.06  # the other wing touching this soon after the first: both wings
+COLUMNS = (
+    "direction",
+    "seed",
+    "struck",
+    "sensed",
+    "raw",
+    "right",
+    "touch_t_s",
+    "sensed_t_s",
+)
+
+
+def battery_world(direction: str) -> World:
+    """The world of one battery direction (module docstring)."""
+    if direction not in DIRECTIONS:
+        raise ValueError(f"unknown direction {direction!r}")
+    sign = 1.0 if direction.startswith("front") else -1.0
+    face = 0.5 * WALL_THICKNESS_M
+    start = -sign * (face + APPROACH_M)
+    goal = sign * (face + APPROACH_M + 0.1)
+    side = {"left": 1.0, "right": -1.0}.get(direction.rpartition("-")[2], 0.0)
+    centre_y = side * 0.5 * WALL_WIDTH_M
+    text = f"""
+name = "strike-{direction}"
+description = "free-flight strike battery: a wall struck {direction}"
+floor = true
+
+[[box]]
+name = "wall"
+center = [0.0, {centre_y}, {0.5 * WALL_HEIGHT_M}]
+size = [{WALL_THICKNESS_M}, {WALL_WIDTH_M}, {WALL_HEIGHT_M}]
+
+[mission]
+start = [{start}, 0.0]
+goal = [{goal}, 0.0]
+cruise_speed = 0.10
+clearance_chords = 3.3
+time_limit_s = {TIME_LIMIT_S}
+"""
+    return parse_world(text, f"<strike battery: {direction}>")
+
+
+@dataclass(frozen=True)
+class StrikeRow:
+    direction: str  # the battery's direction (the wall's place)
+    seed: int  # the flight's
+    struck: str | None  # the first touch, from the truth in the log
+    sensed: str | None  # the flight software's first obstacle (resolved)
+    raw: str | None  # the perception's first collision event
+    right: bool
+    touch_t_s: float | None
+    sensed_t_s: float | None
+
+
+def first_touch(log: dict[str, np.ndarray]) -> tuple[str | None, float | None]:
+    """The first wing touch's direction and time, from the truth columns of a flight log."""
+    t = log["t_s"]
+    left, right = log["contact_wing_left"] > 0.5, log["contact_wing_right"] > 0.5
+    touching = left | right
+    if not touching.any():
+        return None, None
+    k = int(np.argmax(touching))
+    soon = slice(k, int(np.searchsorted(t, t[k] + BOTH_WINGS_S)))
+    wings = "" if (left[soon].any() and right[soon].any()) else ("-left" if left[k] else "-right")
+    stroke = log["stroke_left_rad"][k] if left[k] else log["stroke_right_rad"][k]
+    return ("front" if stroke > 0.0 else "back") + wings, float(t[k])
+
+
+def fly_direction(
+    direction: str, index: int, out_dir: str, randomize: bool, *, seed: int
+) -> StrikeRow:
+    """Flight ``index`` of a direction (a task: ``seed`` is the flight's)."""
+    folder = Path(out_dir) / f"{direction}-{index}"
+    options = FlightOptions(seed=seed, sense=True, randomize=randomize, figures=False)
+    fly(battery_world(direction), folder, options)
+    columns = ["t_s", "contact_wing_left", "contact_wing_right", "stroke_left_rad"]
+    log = read_log(folder / "log.parquet", [*columns, "stroke_right_rad", "event_collision"])
+    struck, touch_t = first_touch(log)
+    obstacles = json.loads((folder / "map.json").read_text())["obstacles"]
+    sensed = obstacles[0]["direction"] if obstacles else None
+    sensed_t = obstacles[0]["t"] if obstacles else None
+    codes = np.flatnonzero(log["event_collision"])
+    raw = list(Direction)[int(log["event_collision"][codes[0]]) - 1].value if codes.size else None
+    return StrikeRow(direction, seed, struck, sensed, raw, sensed == direction, touch_t, sensed_t)
+
+
+def summarise(rows: Sequence[StrikeRow]) -> dict:
+    """Rates overall and per direction (``right``: the first sensed strike's direction is
+    the wall's; ``touched``: the flight touched the wall as the battery meant it to)."""
+
+    def rates(subset: Sequence[StrikeRow]) -> dict:
+        n = len(subset)
+        return {
+            "flights": n,
+            "right": sum(r.right for r in subset),
+            "right_rate": sum(r.right for r in subset) / n if n else None,
+            "sensed": sum(r.sensed is not None for r in subset),
+            "touched_as_meant": sum(r.struck == r.direction for r in subset),
+            "raw_right": sum(r.raw == r.direction for r in subset),
+        }
+
+    return {
+        "version": __version__,
+        "overall": rates(rows),
+        "per_direction": {d: rates([r for r in rows if r.direction == d]) for d in DIRECTIONS},
+    }
+
+
+def run_battery(
+    out_dir: Path,
+    seeds: int,
+    *,
+    workers: int | None = None,
+    base_seed: int = 0,
+    randomize: bool = False,
+    progress: bool = True,
+) -> tuple[list[StrikeRow], dict]:
+    """Fly ``seeds`` flights per direction; write the CSV, summary and figure."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tasks = [
+        Task(fly_direction, (d, k, str(out_dir), randomize), label=f"{d} #{k}")
+        for d in DIRECTIONS
+        for k in range(seeds)
+    ]
+    rows = run_tasks(
+        tasks, workers=workers, seed=base_seed, description="strike battery", progress=progress
+    )
+    tmp = out_dir / "strike_battery.csv.tmp"
+    with tmp.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=COLUMNS)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow(asdict(row))
+    tmp.replace(out_dir / "strike_battery.csv")
+    summary = summarise(rows)
+    write_json_atomic(out_dir / "summary.json", summary)
+    battery_figure(rows, out_dir / "strike_battery.png")
+    return rows, summary
+
+
+def battery_figure(rows: Sequence[StrikeRow], path: Path) -> None:
+    """Counts of what was sensed (columns) for each wall direction (rows)."""
+    import matplotlib.pyplot as plt
+
+    from flapnav.plots import save_figure
+
+    answers = [*DIRECTIONS, "none"]
+    counts = np.zeros((len(DIRECTIONS), len(answers)), dtype=int)
+    for r in rows:
+        counts[DIRECTIONS.index(r.direction), answers.index(r.sensed or "none")] += 1
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    ax.imshow(counts, cmap="Blues")
+    for i in range(counts.shape[0]):
+        for j in range(counts.shape[1]):
+            if counts[i, j]:
+                ax.text(j, i, str(counts[i, j]), ha="center", va="center")
+    ax.set_xticks(range(len(answers)), answers, rotation=45, ha="right")
+    ax.set_yticks(range(len(DIRECTIONS)), DIRECTIONS)
+    ax.set_xlabel("sensed (first strike)")
+    ax.set_ylabel("wall")
+    right = sum(r.right for r in rows)
+    ax.set_title(f"free-flight strikes: {right}/{len(rows)} sensed from the right direction")
+    save_figure(fig, path)
+
+
+def _cmd_strikes(args: argparse.Namespace) -> int:
+    _, summary = run_battery(
+        args.out, args.seeds, workers=args.workers, base_seed=args.seed, randomize=args.randomize
+    )
+    overall = summary["overall"]
+    print(
+        f"strike battery: {overall['right']}/{overall['flights']} first strikes sensed from the "
+        f"right direction ({overall['sensed']} sensed at all); {args.out / 'summary.json'}"
+    )
+    return 0
+
+
+def add_strikes_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``flapnav strikes --seeds N --out DIR [--workers K] [--randomize]``."""
+    p = sub.add_parser("strikes", help="free-flight strike battery: walls from six directions")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--seeds", type=positive(int), default=5, help="flights per direction")
+    p.add_argument(
+        "--workers", type=positive(int), default=None, help="processes (default: all cores)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="base seed of the flights (default 0)")
+    p.add_argument("--randomize", action="store_true", help="domain-randomised robots")
+    p.set_defaults(run=_cmd_strikes)
