@@ -39,11 +39,14 @@ def test_wall_is_felt_and_gone_round(tmp_path):
     assert result.status == Status.REACHED_GOAL
     m = result.metrics
     assert m["collisions_detected"] >= 2  # it had to feel the 0.30 m wide wall to get round it
-    assert m["flight_time_s"] < 56.0  # 35-53 s over seeds 0-9 (the world's limit is 60 s)
+    assert m["flight_time_s"] < 45.0  # 31-37 s over seeds 0-9 (the world's limit is 60 s)
+    # seeds 0-9: obstacle points median 0.0-0.6 cm, 90th percentile 0.1-3.1 cm
+    assert m["obstacle_error_median_m"] < 0.01
+    assert m["obstacle_error_p90_m"] < 0.04
     obstacles = json.loads((tmp_path / "map.json").read_text())["obstacles"]
     # the wall's face is at x = -0.01: the strike points lie in front of it, near it
     xs = np.array([o["x"] for o in obstacles])
-    assert np.all(xs < 0.02) and np.median(xs) > -0.12
+    assert np.all(xs < 0.02) and np.median(xs) > -0.03
 
 
 @pytest.mark.parametrize("name", ["corridor", "stairs"])
