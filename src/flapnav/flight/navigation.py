@@ -56,11 +56,11 @@ def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
 
     On the stand a strike raises the struck wing's loaded half-stroke most, which tells the
     wing and the sweep. In flight the body recoils from the touch and rocks the other wing,
-    and then the controller reacts; the raw direction is right about one time in three.
-    Flown into walls from six directions (``flapnav strikes``), the touching wingbeat's
-    balance (ρ_backward − ρ_forward of the left wing minus the right's) says the wing,
-    whichever the sweep: from about +2 to +3.3 for the left wing alone, −2 to −3.3 for the
-    right, mostly within ±1.9 when both touch. The sweep it cannot say; but a robot flying a
+    and then the controller reacts: flown into walls from six directions (``flapnav
+    strikes``), the raw direction of the first strike was right in 6 flights of 30. The
+    touching wingbeat's balance (ρ_backward − ρ_forward of the left wing minus the right's)
+    says the wing, whichever the sweep: about +2 to +6 for the left wing alone, −2 to −6 for
+    the right, mostly within ±1.9 when both touch. The sweep it cannot say; but a robot flying a
     route leg with a body-x component runs into what is ahead of it (behind it, flying
     backward), also when the strike is confirmed while it backs off (confirmation can come
     a second after the touch that started the retreat). On a leg along body y, or without a
