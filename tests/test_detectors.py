@@ -18,7 +18,7 @@ import pytest
 import flapnav.flight
 from flapnav.experiments.trials import StandTrial, run_trials
 from flapnav.flight.calibration import GroundCalibration, WallBounds
-from flapnav.flight.collision import StrikeDetector, balance, struck_in_flight
+from flapnav.flight.collision import RollRecoil, StrikeDetector, balance, struck_in_flight
 from flapnav.flight.events import (
     ClearanceState,
     CollisionEvent,
@@ -245,6 +245,20 @@ def test_strikes_in_free_flight_gust_from_the_side_and_balance() -> None:
     # the stand's strike shape (the other half rises too), other wing at rest
     assert struck_in_flight(_rises(0.6, 1.3, 0.0, 0.02), Wing.LEFT)
     assert abs(balance(_rises(0.3, 0.7, 0.2, 0.75))) < ONE_WING_BALANCE  # both wings
+
+
+def test_roll_recoil_from_the_gyro() -> None:
+    recoil = RollRecoil()
+    event = CollisionEvent(1.2, Direction.FRONT, 1.5, HalfStroke.BACKWARD, 30, 1.0, 2.5)
+    assert recoil.annotate(event).recoil_rad_s is None  # no gyro samples
+    for k in range(1500):
+        t = k * 0.001
+        rate = 0.1 + (-2.0 if 0.99 <= t < 1.02 else 0.0)  # the left wing's recoil
+        recoil.add(t, rate)
+    assert recoil.annotate(event).recoil_rad_s == pytest.approx(-2.0)
+    late = dataclasses.replace(event, impact_t_s=1.49)  # the window not covered yet
+    assert recoil.annotate(late).recoil_rad_s is None
+    assert event_json(recoil.annotate(event))["recoil_rad_s"] == pytest.approx(-2.0)
 
 
 def test_wingbeats_with_a_changing_drive_are_not_judged() -> None:

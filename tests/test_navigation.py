@@ -124,6 +124,11 @@ def test_a_strike_in_flight_takes_its_sweep_from_the_travel_and_its_wing_from_th
     assert resolve_direction(strike(Direction.FRONT, balance=-2.0), -forward) is (
         Direction.BACK_RIGHT
     )
+    # where the gyro measured the roll-rate recoil, one wing needs it to agree
+    head_on = CollisionEvent(5.0, Direction.FRONT_LEFT, 1.5, HalfStroke.FORWARD, 10, 4.9, 3.0, 0.4)
+    assert resolve_direction(head_on, forward) is Direction.FRONT
+    one_wing = CollisionEvent(5.0, Direction.BACK, 1.5, HalfStroke.FORWARD, 10, 4.9, 3.0, -2.1)
+    assert resolve_direction(one_wing, forward) is Direction.FRONT_LEFT
     # on a leg along body y, or with no balance: the sensed direction stands
     assert resolve_direction(strike(Direction.BACK_LEFT, balance=3.0), sideways) is (
         Direction.BACK_LEFT

@@ -89,13 +89,16 @@ class Recording:
         hold = self.columns.get(REFERENCE_COLUMN)
         return hold is not None and bool(np.any(hold > 0.0))
 
-    def rows(self) -> Iterator[tuple[float, float, float, float, float, float]]:
+    def rows(self) -> Iterator[tuple[float, float, float, float, float, float, float]]:
         """(t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a,
-        reference_clearance_chords) per sample (NaN where it is not referencing)."""
+        reference_clearance_chords, gyro_x_rad_s) per sample (NaN where it is not
+        referencing, or has no gyro sample)."""
         arrays = [self.columns[name].tolist() for name in REQUIRED_COLUMNS]
-        hold = self.columns.get(REFERENCE_COLUMN)
-        known = [math.nan] * self.samples if hold is None else hold.tolist()
-        return zip(*arrays, known, strict=True)
+        optional = []
+        for name in (REFERENCE_COLUMN, "gyro_x_rad_s"):
+            column = self.columns.get(name)
+            optional.append([math.nan] * self.samples if column is None else column.tolist())
+        return zip(*arrays, *optional, strict=True)
 
 
 def _parse(text: str, file: str, column: str, row: int, line: int, required: bool) -> float:

@@ -52,8 +52,8 @@ def sense(
     reference = FlightReference(ground, bounds) if recording.has_reference else None
     perception = Perception(ground, bounds, reference=reference, record=True)
     update = perception.update
-    for t, vl, vr, il, ir, known in recording.rows():
-        update(t, vl, vr, il, ir, known)
+    for t, vl, vr, il, ir, known, roll_rate in recording.rows():
+        update(t, vl, vr, il, ir, known, roll_rate)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     events = list(perception.events)

@@ -66,6 +66,7 @@ half that many, else one-winged
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import replace
 
 from flapnav.flight.calibration import WallBounds
 from flapnav.flight.events import CollisionEvent, Direction
@@ -116,6 +117,53 @@ def balance(rises: dict[tuple[Wing, HalfStroke], float]) -> float:
 def strike_like(rises: dict[tuple[Wing, HalfStroke], float], level: float) -> bool:
     """Whether some wing counts as struck at ``level`` of its bound (:func:`struck_in_flight`)."""
     return any(struck_in_flight(rises, wing, level) for wing in Wing)
+
+
+class RollRecoil:
+    """The body's roll-rate recoil from a touch, from the gyro where there is one.
+
+    A wing that touches alone rolls the body: within a wingbeat of the touching wingbeat's
+    end the roll rate departs by 1.4-4.7 rad/s (negative for the left wing, positive for the
+    right), where a touch of both wings moves it by under about 1.1 rad/s (flown into walls
+    from six directions, ``flapnav strikes``). ``add(t_s, roll_rate_rad_s)`` takes each gyro
+    sample; ``annotate(event)`` returns the collision event with ``recoil_rad_s``: the
+    largest departure of the roll rate over ``window_s`` around its first counted
+    wingbeat's end from its mean over ``baseline_s`` before (None when the samples do not
+    cover both, e.g. a recording without gyro columns).
+    """
+
+    def __init__(
+        self,
+        window_s: tuple[float, float] = (-0.04, 0.02),
+        baseline_s: tuple[float, float] = (-0.08, -0.04),
+        history: int = 2000,
+    ) -> None:
+        self.window_s = window_s
+        self.baseline_s = baseline_s
+        self._samples: deque[tuple[float, float]] = deque(maxlen=history)
+
+    def add(self, t_s: float, roll_rate_rad_s: float) -> None:
+        self._samples.append((t_s, roll_rate_rad_s))
+
+    def recoil_rad_s(self, impact_t_s: float) -> float | None:
+        samples = self._samples
+        if not samples or samples[0][0] > impact_t_s + self.baseline_s[0]:
+            return None
+        if samples[-1][0] < impact_t_s + self.window_s[1]:
+            return None
+        b0, b1 = (impact_t_s + x for x in self.baseline_s)
+        w0, w1 = (impact_t_s + x for x in self.window_s)
+        base = [r for t, r in samples if b0 <= t < b1]
+        window = [r for t, r in samples if w0 <= t <= w1]
+        if not base or not window:
+            return None
+        mean = sum(base) / len(base)
+        return max((r - mean for r in window), key=abs)
+
+    def annotate(self, event: CollisionEvent) -> CollisionEvent:
+        if event.impact_t_s is None:
+            return event
+        return replace(event, recoil_rad_s=self.recoil_rad_s(event.impact_t_s))
 
 
 class FreeReference:

@@ -94,6 +94,7 @@ class CollisionEvent:
     wingbeat: int
     impact_t_s: float | None = None
     balance: float | None = None
+    recoil_rad_s: float | None = None
 
     kind = EventKind.COLLISION
 
@@ -176,6 +177,7 @@ def event_json(event: Event) -> dict[str, Any]:
             strength=_round(event.strength, 3),
             impact_t=None if event.impact_t_s is None else _round(event.impact_t_s, 4),
             balance=_round(event.balance, 3),
+            recoil_rad_s=_round(event.recoil_rad_s, 3),
             wingbeat=event.wingbeat,
         )
     elif isinstance(event, GroundEvent):

@@ -48,6 +48,7 @@ STRIKE_REACH_M: dict[Direction, tuple[float, float]] = {
 
 
 ONE_WING_BALANCE = 1.9  # |balance| from which a strike in flight was one wing's
+ONE_WING_RECOIL_RAD_S = 1.3  # and |roll-rate recoil| from which the gyro agrees
 
 
 def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
@@ -63,15 +64,20 @@ def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
     the right, mostly within ±1.9 when both touch. The sweep it cannot say; but a robot flying a
     route leg with a body-x component runs into what is ahead of it (behind it, flying
     backward), also when the strike is confirmed while it backs off (confirmation can come
-    a second after the touch that started the retreat). On a leg along body y, or without a
-    balance, the sensed direction stands."""
+    a second after the touch that started the retreat). A head-on touch in which one wing
+    leads can give a one-wing balance too; where the IMU measured the body's roll-rate
+    recoil (``recoil_rad_s``), one wing is taken only when the recoil agrees (at least
+    ``ONE_WING_RECOIL_RAD_S``: 1.4-4.7 rad/s for one wing's touches, under 1.1 for nine in
+    ten head-on ones). On a leg along body y, or without a balance, the sensed direction
+    stands."""
     along = float(travel[0])
     if abs(along) < 0.3 or event.balance is None:
         return event.direction
     sweep = HalfStroke.FORWARD if along > 0 else HalfStroke.BACKWARD
-    if event.balance >= ONE_WING_BALANCE:
+    recoiled = event.recoil_rad_s is None or abs(event.recoil_rad_s) >= ONE_WING_RECOIL_RAD_S
+    if event.balance >= ONE_WING_BALANCE and recoiled:
         wings = frozenset((Wing.LEFT,))
-    elif event.balance <= -ONE_WING_BALANCE:
+    elif event.balance <= -ONE_WING_BALANCE and recoiled:
         wings = frozenset((Wing.RIGHT,))
     else:
         wings = frozenset(Wing)

@@ -1,7 +1,9 @@
 """The perception pipeline: wingbeat statistics feeding the three detectors, sample by sample.
 
 ``Perception.update(t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a)``
-(or ``update_frame(frame)``) takes one sample and returns the events it confirmed: the same
+(or ``update_frame(frame)``) takes one sample and returns the events it confirmed (with the
+gyro's roll rate, where the sample has one, each collision event carries the body's recoil:
+:class:`~flapnav.flight.collision.RollRecoil`): the same
 object runs online in flight and offline on a recording (``flapnav sense``). With
 ``record=True`` it also keeps every wingbeat's statistics, clearance estimate and strike
 rises (:attr:`history`) for figures. Each wingbeat's means are first corrected for the
@@ -33,7 +35,7 @@ import math
 from dataclasses import dataclass
 
 from flapnav.flight.calibration import GroundCalibration, WallBounds
-from flapnav.flight.collision import StrikeDetector, strike_like
+from flapnav.flight.collision import RollRecoil, StrikeDetector, strike_like
 from flapnav.flight.events import ClearanceEstimate, Event
 from flapnav.flight.ground import GroundDetector
 from flapnav.flight.gust import GustDetector
@@ -82,6 +84,7 @@ class Perception:
         self.ground_calibration = ground
         self.ground = GroundDetector(ground)
         self.strikes = StrikeDetector(bounds)
+        self.recoil = RollRecoil()
         self.gusts = GustDetector(bounds)
         self.strike_like_rise = strike_like_rise
         self.voltage_range_v = (
@@ -107,8 +110,11 @@ class Perception:
         current_left_a: float,
         current_right_a: float,
         reference_clearance_chords: float = math.nan,
+        roll_rate_rad_s: float = math.nan,
     ) -> list[Event]:
         self.sensed = False
+        if not math.isnan(roll_rate_rad_s):
+            self.recoil.add(t_s, roll_rate_rad_s)
         stats = self.tracker.update(
             t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a
         )
@@ -131,6 +137,7 @@ class Perception:
     def update_frame(
         self, frame: SensorFrame, reference_clearance_chords: float = math.nan
     ) -> list[Event]:
+        gyro = frame.gyro_rad_s
         return self.update(
             frame.t_s,
             frame.voltage_left_v,
@@ -138,6 +145,7 @@ class Perception:
             frame.current_left_a,
             frame.current_right_a,
             reference_clearance_chords,
+            math.nan if gyro is None else float(gyro[0]),
         )
 
     def calibrated(self, stats: WingbeatStats) -> bool:
@@ -186,8 +194,7 @@ class Perception:
         ratio = self.ground_ratio(stats)
         self.strikes.reference.ground_ratio = ratio
         self.gusts.reference.ground_ratio = ratio
-        events: list[Event] = []
-        events += self.strikes.update(stats)
+        events: list[Event] = [self.recoil.annotate(e) for e in self.strikes.update(stats)]
         events += self.gusts.update(stats)
         rises = self.strikes.last_rises
         disturbed = strike_like(rises, self.strike_like_rise)
