@@ -81,7 +81,6 @@ class Perception:
         self.reference = reference
         self.sensed = False
         self.bias_response = ground.bias_response
-        self.ground_calibration = ground
         self.ground = GroundDetector(ground)
         self.strikes = StrikeDetector(bounds)
         self.recoil = RollRecoil()
@@ -165,7 +164,7 @@ class Perception:
         detector has an estimate and at or below 3.3 c̄ (nearer the ground the current only
         falls), the far field's ratio above the curve's ceiling. With the flight reference's
         ground-effect depth k when there is one."""
-        estimate, cal = self.ground.estimate, self.ground_calibration
+        estimate, cal = self.ground.estimate, self.ground.calibration
         if estimate is None:
             return dict.fromkeys(Wing, 1.0)
         far = max(cal.clearances_chords)
