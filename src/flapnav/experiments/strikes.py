@@ -31,7 +31,7 @@ import argparse
 import csv
 import json
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -51,16 +51,6 @@ WALL_HEIGHT_M = 0.6096
 APPROACH_M = 0.15  # from the start to the wall's face
 TIME_LIMIT_S = 16.0
 BOTH_WINGS_S = 0.06  # the other wing touching this soon after the first: both wings
-COLUMNS = (
-    "direction",
-    "seed",
-    "struck",
-    "sensed",
-    "raw",
-    "right",
-    "touch_t_s",
-    "sensed_t_s",
-)
 
 
 def battery_world(direction: str) -> World:
@@ -103,6 +93,9 @@ class StrikeRow:
     right: bool
     touch_t_s: float | None
     sensed_t_s: float | None
+
+
+COLUMNS = tuple(f.name for f in fields(StrikeRow))  # of strike_battery.csv
 
 
 def first_touch(log: dict[str, np.ndarray]) -> tuple[str | None, float | None]:
