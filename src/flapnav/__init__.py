@@ -1,8 +1,8 @@
 """flapnav: flapping-wing robot simulator and wing-loading flight software.
 
 The Python API (:mod:`flapnav.api`: ``fly``, ``stand``, ``calibrate_ground``,
-``calibrate_wall``, ``sweep``, ``sense``, ``report``, ``video``) is available here and
-imported on first use. With Gymnasium installed, importing flapnav registers the
+``calibrate_wall``, ``sweep``, ``sense``, ``strikes``, ``report``, ``video``) is available
+here and imported on first use. With Gymnasium installed, importing flapnav registers the
 environments ``flapnav/Hover-v0`` and ``flapnav/Corridor-v0`` (:mod:`flapnav.envs`, loaded
 only when one is made).
 """
@@ -13,7 +13,17 @@ from typing import Any as _Any
 __version__ = _version("flapnav")
 
 _API = frozenset(
-    ("calibrate_ground", "calibrate_wall", "fly", "report", "sense", "stand", "sweep", "video")
+    (
+        "calibrate_ground",
+        "calibrate_wall",
+        "fly",
+        "report",
+        "sense",
+        "stand",
+        "strikes",
+        "sweep",
+        "video",
+    )
 )
 GYM_ENVS = {
     "flapnav/Hover-v0": "flapnav.envs:HoverEnv",

@@ -13,6 +13,7 @@ CLI                           API                                             re
 ``flapnav calibrate wall``    :func:`calibrate_wall`                          ``WallCalibration``
 ``flapnav sweep``             :func:`sweep`                                   ``SweepResult``
 ``flapnav sense``             :func:`sense`                                   ``SenseResult``
+``flapnav strikes``           :func:`strikes`                                 ``StrikeBattery``
 ``flapnav report``            :func:`report`                                  ``Path``
 ``flapnav video``             :func:`video`                                   ``VideoResult``
 ============================  ==============================================  ==================
@@ -27,6 +28,7 @@ if TYPE_CHECKING:
     from flapnav.experiments.calibration import GroundSweep, WallCalibration
     from flapnav.experiments.flight import FlightResult
     from flapnav.experiments.sense import SenseResult
+    from flapnav.experiments.strikes import StrikeBattery
     from flapnav.experiments.sweep import SweepResult
     from flapnav.experiments.video import VideoResult
     from flapnav.flight.calibration import GroundCalibration, WallBounds
@@ -41,6 +43,7 @@ __all__ = [
     "report",
     "sense",
     "stand",
+    "strikes",
     "sweep",
     "video",
 ]
@@ -209,6 +212,23 @@ def sense(
     if isinstance(wall_bounds, (str, Path)):
         wall_bounds = WallBounds.load(wall_bounds)
     return run(path, out_dir, ground=ground_calibration, bounds=wall_bounds)
+
+
+def strikes(
+    out_dir: str | Path,
+    seeds: int = 5,
+    *,
+    workers: int | None = None,
+    seed: int = 0,
+    randomize: bool = False,
+    progress: bool = True,
+) -> StrikeBattery:
+    """``flapnav strikes``: the free-flight strike battery (walls from six directions)."""
+    from flapnav.experiments.strikes import run_battery
+
+    return run_battery(
+        out_dir, seeds, workers=workers, base_seed=seed, randomize=randomize, progress=progress
+    )
 
 
 def report(run_dir: str | Path) -> Path:

@@ -152,16 +152,24 @@ def summarise(rows: Sequence[StrikeRow]) -> dict:
     }
 
 
+@dataclass(frozen=True)
+class StrikeBattery:
+    rows: list[StrikeRow]
+    summary: dict  # as summary.json
+    out_dir: Path
+
+
 def run_battery(
-    out_dir: Path,
-    seeds: int,
+    out_dir: str | Path,
+    seeds: int = 5,
     *,
     workers: int | None = None,
     base_seed: int = 0,
     randomize: bool = False,
     progress: bool = True,
-) -> tuple[list[StrikeRow], dict]:
+) -> StrikeBattery:
     """Fly ``seeds`` flights per direction; write the CSV, summary and figure."""
+    out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     tasks = [
         Task(fly_direction, (d, k, str(out_dir), randomize), label=f"{d} #{k}")
@@ -181,7 +189,7 @@ def run_battery(
     summary = summarise(rows)
     write_json_atomic(out_dir / "summary.json", summary)
     battery_figure(rows, out_dir / "strike_battery.png")
-    return rows, summary
+    return StrikeBattery(rows, summary, out_dir)
 
 
 def battery_figure(rows: Sequence[StrikeRow], path: Path) -> None:
@@ -210,10 +218,10 @@ def battery_figure(rows: Sequence[StrikeRow], path: Path) -> None:
 
 
 def _cmd_strikes(args: argparse.Namespace) -> int:
-    _, summary = run_battery(
+    battery = run_battery(
         args.out, args.seeds, workers=args.workers, base_seed=args.seed, randomize=args.randomize
     )
-    overall = summary["overall"]
+    overall = battery.summary["overall"]
     print(
         f"strike battery: {overall['right']}/{overall['flights']} first strikes sensed from the "
         f"right direction ({overall['sensed']} sensed at all); {args.out / 'summary.json'}"
