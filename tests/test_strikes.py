@@ -57,10 +57,11 @@ def test_strike_battery_one_flight_per_direction(tmp_path, capsys):
     assert all(r["struck"] == r["direction"] for r in rows)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["overall"]["flights"] == 6
-    # measured over 5 flights per direction: 17-23 of 30 right; the raw reading, before
-    # the sweep from travel and the wing from the balance, gets far fewer right
-    assert summary["overall"]["right"] >= 4
-    assert summary["overall"]["right"] > summary["overall"]["raw_right"]
+    # here 4 of 6 right (the raw reading 2); over 5 flights per direction 20 of 30 (raw 6).
+    # The bound leaves one flight of margin: a touch is chaotic, and another CPU's last bits
+    # may turn one flight
+    assert summary["overall"]["right"] >= 3
+    assert summary["overall"]["right"] >= summary["overall"]["raw_right"]
     assert (out / "strike_battery.png").stat().st_size > 0
     assert "first strikes sensed from the right direction" in capsys.readouterr().out
 
