@@ -12,18 +12,17 @@ from typing import Any as _Any
 
 __version__ = _version("flapnav")
 
-_API = frozenset(
-    (
-        "calibrate_ground",
-        "calibrate_wall",
-        "fly",
-        "report",
-        "sense",
-        "stand",
-        "strikes",
-        "sweep",
-        "video",
-    )
+# the Python API's functions (flapnav.api), one per command
+API_FUNCTIONS = (
+    "calibrate_ground",
+    "calibrate_wall",
+    "fly",
+    "report",
+    "sense",
+    "stand",
+    "strikes",
+    "sweep",
+    "video",
 )
 GYM_ENVS = {
     "flapnav/Hover-v0": "flapnav.envs:HoverEnv",
@@ -32,7 +31,7 @@ GYM_ENVS = {
 
 
 def __getattr__(name: str) -> _Any:
-    if name in _API:
+    if name in API_FUNCTIONS:
         from flapnav import api
 
         return getattr(api, name)
@@ -40,7 +39,7 @@ def __getattr__(name: str) -> _Any:
 
 
 def __dir__() -> list[str]:
-    return sorted({*globals(), *_API})
+    return sorted({*globals(), *API_FUNCTIONS})
 
 
 def _register_gym_envs() -> None:

@@ -24,6 +24,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from flapnav import API_FUNCTIONS
+
 if TYPE_CHECKING:
     from flapnav.experiments.calibration import GroundSweep, WallCalibration
     from flapnav.experiments.flight import FlightResult
@@ -36,17 +38,7 @@ if TYPE_CHECKING:
     from flapnav.sim.rig import StandResult
     from flapnav.world import World
 
-__all__ = [
-    "calibrate_ground",
-    "calibrate_wall",
-    "fly",
-    "report",
-    "sense",
-    "stand",
-    "strikes",
-    "sweep",
-    "video",
-]
+__all__ = list(API_FUNCTIONS)
 
 HOVER_DEFAULT_S = 20.0  # `flapnav fly hover` without --duration
 
