@@ -44,10 +44,9 @@ import numpy as np
 from flapnav.config import WHOLE_FILE, ConfigError
 
 REQUIRED_COLUMNS = ("t_s", "voltage_left_v", "voltage_right_v", "current_left_a", "current_right_a")
+GYRO_COLUMNS = ("gyro_x_rad_s", "gyro_y_rad_s", "gyro_z_rad_s")
 IMU_COLUMNS = (
-    "gyro_x_rad_s",
-    "gyro_y_rad_s",
-    "gyro_z_rad_s",
+    *GYRO_COLUMNS,
     "accel_x_m_s2",
     "accel_y_m_s2",
     "accel_z_m_s2",
@@ -89,13 +88,13 @@ class Recording:
         hold = self.columns.get(REFERENCE_COLUMN)
         return hold is not None and bool(np.any(hold > 0.0))
 
-    def rows(self) -> Iterator[tuple[float, float, float, float, float, float, float]]:
+    def rows(self) -> Iterator[tuple[float, ...]]:
         """(t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a,
-        reference_clearance_chords, gyro_x_rad_s) per sample (NaN where it is not
-        referencing, or has no gyro sample)."""
+        reference_clearance_chords, gyro_x_rad_s, gyro_y_rad_s, gyro_z_rad_s) per sample
+        (NaN where it is not referencing, or has no gyro sample)."""
         arrays = [self.columns[name].tolist() for name in REQUIRED_COLUMNS]
         optional = []
-        for name in (REFERENCE_COLUMN, "gyro_x_rad_s"):
+        for name in (REFERENCE_COLUMN, *GYRO_COLUMNS):
             column = self.columns.get(name)
             optional.append([math.nan] * self.samples if column is None else column.tolist())
         return zip(*arrays, *optional, strict=True)

@@ -605,8 +605,10 @@ def _cmd_wall(args: argparse.Namespace) -> int:
 
 
 def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``flapnav calibrate ground|wall --out DIR [--workers K] [--seed N]``."""
-    p = sub.add_parser("calibrate", help="the paper's calibrations on the simulated stand")
+    """Register ``flapnav calibrate ground|wall|flight --out DIR [--workers K] [--seed N]``."""
+    p = sub.add_parser(
+        "calibrate", help="the paper's calibrations on the simulated stand, and in flight"
+    )
     which = p.add_subparsers(dest="experiment", required=True)
     for name, run, text in (
         ("ground", _cmd_ground, "ground-effect sweep: clearance 15 → 1.5 c̄"),
@@ -629,3 +631,6 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
             "--params", type=Path, help="TOML file overriding robot parameters (see params.py)"
         )
         q.set_defaults(run=run)
+    from flapnav.experiments.inflight import add_flight_parser
+
+    add_flight_parser(which)

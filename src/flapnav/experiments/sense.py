@@ -20,10 +20,11 @@ from pathlib import Path
 
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.events import Event, event_json
+from flapnav.flight.inflight import FlightModel
 from flapnav.flight.perception import Perception, WingbeatRecord
 from flapnav.flight.reference import FlightReference
 from flapnav.logs import write_json_atomic
-from flapnav.recorded import read_recording
+from flapnav.recorded import Recording, read_recording
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,24 @@ class SenseResult:
     rate_hz: float
     skipped_wingbeats: int
     files: list[Path]
+
+
+def replay(
+    recording: Recording,
+    ground: GroundCalibration,
+    bounds: WallBounds,
+    flight_model: FlightModel | None = None,
+) -> Perception:
+    """A recording fed sample by sample to a recording :class:`Perception` (referenced to
+    the flying robot where the recording says so), as in flight."""
+    reference = FlightReference(ground, bounds) if recording.has_reference else None
+    perception = Perception(
+        ground, bounds, reference=reference, flight_model=flight_model, record=True
+    )
+    update = perception.update
+    for t, vl, vr, il, ir, known, *gyro in recording.rows():
+        update(t, vl, vr, il, ir, known, gyro)
+    return perception
 
 
 def sense(
@@ -49,11 +68,7 @@ def sense(
     recording = read_recording(path)
     ground = ground or GroundCalibration.default()
     bounds = bounds or WallBounds.default()
-    reference = FlightReference(ground, bounds) if recording.has_reference else None
-    perception = Perception(ground, bounds, reference=reference, record=True)
-    update = perception.update
-    for t, vl, vr, il, ir, known, roll_rate in recording.rows():
-        update(t, vl, vr, il, ir, known, roll_rate)
+    perception = replay(recording, ground, bounds)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     events = list(perception.events)

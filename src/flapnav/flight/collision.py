@@ -1,14 +1,19 @@
 """Wall-strike sensing from the half-stroke currents (flight software).
 
-Interface: ``StrikeDetector(bounds).update(stats: WingbeatStats) -> list[CollisionEvent]``,
-once per completed wingbeat; :meth:`StrikeDetector.rises` gives one wingbeat's normalised
-rises (for figures and the gust detector).
+Interface: ``StrikeDetector(bounds, model=...).update(stats, rates) -> list[CollisionEvent]``,
+once per completed wingbeat (``rates``: the wingbeat's and the previous wingbeat's mean body
+rates from the gyro, :meth:`~flapnav.flight.body.BodyRates.wingbeat_rates`, None without
+one); :meth:`StrikeDetector.rises` gives one wingbeat's normalised rises (for figures and
+the gust detector).
 
 Per wing w and half-stroke h, at the wing's own drive amplitude V, the rise
-ρ = (i_h − free_h(V) − o) / (bound_h(V) − free_h(V)) measures the half-stroke mean current
-against the calibrated bounds (:class:`~flapnav.flight.calibration.WallBounds`): 0 free,
-1 at the bound. o is a slow baseline offset per wing and half-stroke (the free current
-drifts with clearance, temperature, battery), an average of i_h − free_h(V) over
+ρ = (i_h − free_h(V) − o) / (bound_h(V) − free_h(V)) − m_h measures the half-stroke mean
+current against the calibrated bounds (:class:`~flapnav.flight.calibration.WallBounds`): 0
+free, 1 at the bound. m_h is the in-flight model's prediction for the wingbeat
+(:mod:`flapnav.flight.inflight`: what the body's rotation and the drive's differential and
+bias do to the free current in flight; 0 on the stand). o is a slow baseline offset per
+wing and half-stroke (the free current drifts with clearance, temperature, battery), an
+average of i_h − free_h(V) over
 ``baseline_wingbeats``, frozen while anything looks like a strike and held within
 ±``baseline_limit`` of the free current. A wing is struck in a wingbeat when one of its
 half-strokes rises above its bound (ρ ≥ 1); the half-stroke with the larger rise says which
@@ -37,39 +42,42 @@ same way), the loaded half at L and lopsided is enough (:func:`struck_in_flight`
 
 Wingbeats in which the drive itself changes a lot are not judged (no hit, no learning): the
 two wings' amplitudes more than ``max_differential_v`` apart or the bias moved by more than
-``max_bias_step_v`` since the last wingbeat. The controller reacts so to a touch, and the
-reaction moves current between the half-strokes by more than the touch did (flown into a
-wall: in the touching wingbeat the amplitudes differ by 0.05 V, the bias moves by 0.08 V
-(medians); in the next half second by up to 1.3 and 0.6 V (90th percentiles), and those
-wingbeats raised most of the confirmations, long after the touch and with the wrong wing).
+``max_bias_step_v`` since the last wingbeat. The model takes out what a steady flight's
+drive does; the controller's sharpest answers (to a touch, to the end of a gust, to the
+position fix after a motion-capture dropout) it does not, and those wingbeats would raise
+events long after a touch, or with no touch at all (replayed over 50 open-floor flights
+and a 10-minute hover with 40 gusts: with the bounds at 0.25 and 0.45 V, 4 of 60 battery
+flights never confirmed; with none, 8 false events; at 0.8 and 1.2 V, 1).
 
 Which wing touched, in flight (:func:`balance`): the touching wingbeat's (ρ_backward −
-ρ_forward) of the left wing minus that of the right. Flown into walls from six directions
-(``flapnav strikes``), a touch of the left wing alone gives about +2 to +6, of the right
-alone −2 to −6, whatever the sweep; both wings mostly within ±1.9, though a head-on touch
-in which one wing leads can reach ±4. Each event carries the balance of its first counted
-wingbeat; the flight software turns it into the wing(s), and the sweep it takes from its
-travel (:func:`~flapnav.flight.navigation.resolve_direction`). The event's own direction
-stays the stand's reading.
+ρ_forward) of the left wing minus that of the right. Each event carries the balance of its
+first counted wingbeat and, where a gyro measured it, the body's roll- and yaw-rate recoil
+around it (:class:`~flapnav.flight.body.BodyRates`, added by the perception); the flight
+software turns them into the wing(s), and the sweep it takes from its travel
+(:func:`~flapnav.flight.navigation.resolve_direction`). The event's own direction stays
+the stand's reading.
 
-Confirmation against false positives (the paper allows several strikes at a spot): a
-(wing, sweep) pair must be struck in ``confirm_wingbeats`` of the last ``window_wingbeats``
-wingbeats. In free flight a touch is one wingbeat long (the wall pushes the robot back, and
-the next touch comes some 20 wingbeats later as the controller brings it in again), so the
-window spans repeated touches rather than consecutive wingbeats. When it confirms, the event
-is two-winged (``front``/``back``) if the other wing is struck in the same sweep in at least
-half that many, else one-winged
-(``front-left`` ...). Each wing struck then stays in its episode, raising no new event
-(whichever sweep), until it has been free for ``clear_wingbeats`` wingbeats in a row.
+Confirmation against false positives (the paper allows several strikes at a spot): hits
+(some wing struck) in ``confirm_wingbeats`` of the last ``window_wingbeats`` wingbeats,
+whichever the wing and sweep. In free flight a touch is one wingbeat long (the wall pushes
+the robot back, and the next touch comes some 20 wingbeats later as the controller brings
+it in again), so the window spans repeated touches rather than consecutive wingbeats; and
+the recoiling body spreads a touch's hits over both wings and both sweeps, so that counting
+them per (wing, sweep), as on the stand, left one-wing touches flown backward unconfirmed
+(in 12 of 20 battery flights). The event's sweep is the one struck most often, its wings
+those struck in that sweep. Every wing then stays in its episode, raising no new event,
+until it has been free for ``clear_wingbeats`` wingbeats in a row.
 """
 
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import replace
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 from flapnav.flight.calibration import WallBounds
 from flapnav.flight.events import CollisionEvent, Direction
+from flapnav.flight.inflight import FlightModel, features
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 
 PAIRS = tuple((wing, sweep) for wing in Wing for sweep in HalfStroke)
@@ -119,51 +127,15 @@ def strike_like(rises: dict[tuple[Wing, HalfStroke], float], level: float) -> bo
     return any(struck_in_flight(rises, wing, level) for wing in Wing)
 
 
-class RollRecoil:
-    """The body's roll-rate recoil from a touch, from the gyro where there is one.
+@dataclass(frozen=True, slots=True)
+class Hit:
+    """A wingbeat in which some wing counted as struck: per (wing, sweep) struck, its rise
+    and the half-stroke that rose."""
 
-    A wing that touches alone rolls the body: within a wingbeat of the touching wingbeat's
-    end the roll rate departs by 1.4-4.7 rad/s (negative for the left wing, positive for the
-    right), where a touch of both wings moves it by under about 1.1 rad/s (flown into walls
-    from six directions, ``flapnav strikes``). ``add(t_s, roll_rate_rad_s)`` takes each gyro
-    sample; ``annotate(event)`` returns the collision event with ``recoil_rad_s``: the
-    largest departure of the roll rate over ``window_s`` around its first counted
-    wingbeat's end from its mean over ``baseline_s`` before (None when the samples do not
-    cover both, e.g. a recording without gyro columns).
-    """
-
-    def __init__(
-        self,
-        window_s: tuple[float, float] = (-0.04, 0.02),
-        baseline_s: tuple[float, float] = (-0.08, -0.04),
-        history: int = 2000,
-    ) -> None:
-        self.window_s = window_s
-        self.baseline_s = baseline_s
-        self._samples: deque[tuple[float, float]] = deque(maxlen=history)
-
-    def add(self, t_s: float, roll_rate_rad_s: float) -> None:
-        self._samples.append((t_s, roll_rate_rad_s))
-
-    def recoil_rad_s(self, impact_t_s: float) -> float | None:
-        samples = self._samples
-        if not samples or samples[0][0] > impact_t_s + self.baseline_s[0]:
-            return None
-        if samples[-1][0] < impact_t_s + self.window_s[1]:
-            return None
-        b0, b1 = (impact_t_s + x for x in self.baseline_s)
-        w0, w1 = (impact_t_s + x for x in self.window_s)
-        base = [r for t, r in samples if b0 <= t < b1]
-        window = [r for t, r in samples if w0 <= t <= w1]
-        if not base or not window:
-            return None
-        mean = sum(base) / len(base)
-        return max((r - mean for r in window), key=abs)
-
-    def annotate(self, event: CollisionEvent) -> CollisionEvent:
-        if event.impact_t_s is None:
-            return event
-        return replace(event, recoil_rad_s=self.recoil_rad_s(event.impact_t_s))
+    index: int
+    t_s: float
+    balance: float
+    pairs: dict[tuple[Wing, HalfStroke], tuple[float, HalfStroke]]
 
 
 class FreeReference:
@@ -178,9 +150,14 @@ class FreeReference:
     """
 
     def __init__(
-        self, bounds: WallBounds, baseline_wingbeats: float = 100.0, baseline_limit: float = 0.15
+        self,
+        bounds: WallBounds,
+        baseline_wingbeats: float = 100.0,
+        baseline_limit: float = 0.15,
+        model: FlightModel | None = None,
     ) -> None:
         self.bounds = bounds
+        self.model = model or FlightModel.none()
         self._alpha = 1.0 / baseline_wingbeats
         self._limit = baseline_limit
         self._adapted = dict.fromkeys(Wing, 0)
@@ -213,26 +190,48 @@ class FreeReference:
         """The calibrated free current per (wing, half-stroke) at the wings' amplitudes."""
         return self._levels(stats)[0]
 
-    def excess_a(self, stats: WingbeatStats) -> dict[tuple[Wing, HalfStroke], float]:
-        free = self.free_a(stats)
+    def expected_a(
+        self, stats: WingbeatStats, values: Sequence[float] | None = None
+    ) -> dict[tuple[Wing, HalfStroke], float]:
+        """The free current per (wing, half-stroke) this wingbeat is judged against: the
+        calibrated one, moved by the in-flight model for the wingbeat's ``features``
+        (:mod:`flapnav.flight.inflight`; none when ``values`` is None)."""
+        free, margin = self._levels(stats)
+        if values is None:
+            return free
+        predicted = self.model.predicted_rise(values)
+        return {pair: free[pair] + predicted[pair] * margin[pair] for pair in PAIRS}
+
+    def excess_a(
+        self, stats: WingbeatStats, values: Sequence[float] | None = None
+    ) -> dict[tuple[Wing, HalfStroke], float]:
+        expected = self.expected_a(stats, values)
         return {
             (wing, half): stats.wing(wing).half(half).mean_current_a
-            - free[wing, half]
+            - expected[wing, half]
             - self.offset_a[wing, half]
             for wing, half in PAIRS
         }
 
-    def rise(self, stats: WingbeatStats) -> dict[tuple[Wing, HalfStroke], float]:
+    def rise(
+        self, stats: WingbeatStats, values: Sequence[float] | None = None
+    ) -> dict[tuple[Wing, HalfStroke], float]:
         margin = self._levels(stats)[1]
-        return {pair: x / margin[pair] for pair, x in self.excess_a(stats).items()}
+        return {pair: x / margin[pair] for pair, x in self.excess_a(stats, values).items()}
 
-    def adapt(self, stats: WingbeatStats, wings: tuple[Wing, ...] = tuple(Wing)) -> None:
+    def adapt(
+        self,
+        stats: WingbeatStats,
+        wings: tuple[Wing, ...] = tuple(Wing),
+        values: Sequence[float] | None = None,
+    ) -> None:
         free = self.free_a(stats)
+        expected = self.expected_a(stats, values)
         for wing in wings:
             self._adapted[wing] += 1
         for wing, half in PAIRS:
             if wing in wings:
-                target = stats.wing(wing).half(half).mean_current_a - free[wing, half]
+                target = stats.wing(wing).half(half).mean_current_a - expected[wing, half]
                 o = self.offset_a[wing, half]
                 o += max(self._alpha, 1.0 / self._adapted[wing]) * (target - o)
                 lim = self._limit * free[wing, half]
@@ -246,38 +245,39 @@ class StrikeDetector:
         self,
         bounds: WallBounds | None = None,
         *,
+        model: FlightModel | None = None,
         window_wingbeats: int = 40,
         confirm_wingbeats: int = 2,
         clear_wingbeats: int = 6,
         baseline_wingbeats: float = 100.0,
         baseline_limit: float = 0.15,
         freeze_rise: float = 0.5,
-        max_differential_v: float = 0.25,
-        max_bias_step_v: float = 0.45,
+        max_differential_v: float = 0.8,
+        max_bias_step_v: float = 1.2,
     ) -> None:
         self.bounds = bounds or WallBounds.default()
         self._max_differential = max_differential_v
         self._max_bias_step = max_bias_step_v
         self._previous: WingbeatStats | None = None
-        self.reference = FreeReference(self.bounds, baseline_wingbeats, baseline_limit)
+        self.reference = FreeReference(self.bounds, baseline_wingbeats, baseline_limit, model)
         self._confirm = confirm_wingbeats
         self._clear = clear_wingbeats
         self._freeze = freeze_rise
-        # per pair, the last window_wingbeats wingbeats fed: (index, time, balance) of a hit,
-        # or None
+        # the last window_wingbeats wingbeats fed: per wingbeat, the pairs struck in it
+        # (with their rises) and its (index, time, balance), or None without a hit
         self._window = window_wingbeats
-        self._hits: dict[tuple[Wing, HalfStroke], deque[tuple[int, float, float] | None]] = {
-            pair: deque(maxlen=window_wingbeats) for pair in PAIRS
-        }
+        self._hits: deque[Hit | None] = deque(maxlen=window_wingbeats)
         self._quiet = dict.fromkeys(Wing, 0)
         self._active = dict.fromkeys(Wing, False)
-        self._strength = {pair: 0.0 for pair in PAIRS}
-        self._sensed = {pair: HalfStroke.FORWARD for pair in PAIRS}
         self.last_rises: dict[tuple[Wing, HalfStroke], float] = {}
+        self.last_features: tuple[float, ...] | None = None
 
-    def rises(self, stats: WingbeatStats) -> dict[tuple[Wing, HalfStroke], float]:
-        """ρ per (wing, half-stroke) for this wingbeat, against the present baseline."""
-        return self.reference.rise(stats)
+    def rises(
+        self, stats: WingbeatStats, values: Sequence[float] | None = None
+    ) -> dict[tuple[Wing, HalfStroke], float]:
+        """ρ per (wing, half-stroke) for this wingbeat, against the present baseline (and
+        the in-flight model, given the wingbeat's ``features``)."""
+        return self.reference.rise(stats, values)
 
     def steady_drive(self, stats: WingbeatStats) -> bool:
         """Whether the drive changed little enough in this wingbeat to judge it."""
@@ -286,90 +286,72 @@ class StrikeDetector:
         differential = abs(stats.left.amplitude_v - stats.right.amplitude_v)
         return differential <= self._max_differential and step <= self._max_bias_step
 
-    def update(self, stats: WingbeatStats) -> list[CollisionEvent]:
-        rises = self.rises(stats)
+    def update(
+        self, stats: WingbeatStats, rates: tuple[Sequence[float], Sequence[float]] | None = None
+    ) -> list[CollisionEvent]:
+        """Judge one wingbeat; ``rates``: its and the previous wingbeat's mean body rates
+        (:meth:`~flapnav.flight.body.BodyRates.wingbeat_rates`), None without a gyro."""
+        values = features(stats, self._previous, rates)
+        self.last_features = values
+        rises = self.rises(stats, values)
         self.last_rises = rises
         steady = self.steady_drive(stats)
         self._previous = stats
-        struck: dict[tuple[Wing, HalfStroke], float] = {}
+        struck: dict[tuple[Wing, HalfStroke], tuple[float, HalfStroke]] = {}
         calm_wings = []
         for wing in Wing:
-            fwd, bwd = rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD]
-            half = HalfStroke.FORWARD if fwd >= bwd else HalfStroke.BACKWARD
-            top = max(fwd, bwd)
-            sweep = self.bounds.half(wing, half).loaded_by
             if not steady:
                 continue
+            fwd, bwd = rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD]
             if struck_in_flight(rises, wing):
-                struck[wing, sweep] = top
-                self._sensed[wing, sweep] = half
-            if not strike_shaped(fwd, bwd, self._freeze) and not self._active[wing]:
-                calm_wings.append(wing)
-        if calm_wings:
-            self.reference.adapt(stats, tuple(calm_wings))
-        for pair in PAIRS:
-            hit = pair in struck and not self._active[pair[0]]  # an episode spends its hits
-            self._hits[pair].append((stats.index, stats.t_s, balance(rises)) if hit else None)
-            if hit:
-                self._strength[pair] = max(self._strength[pair], struck[pair])
-        for wing in Wing:
-            if any((wing, s) in struck for s in HalfStroke):
                 self._quiet[wing] = 0
+                if not self._active[wing]:  # an episode spends its hits
+                    half = HalfStroke.FORWARD if fwd >= bwd else HalfStroke.BACKWARD
+                    struck[wing, self.bounds.half(wing, half).loaded_by] = (max(fwd, bwd), half)
             else:
                 self._quiet[wing] += 1
                 if self._active[wing] and self._quiet[wing] >= self._clear:
                     self._active[wing] = False
-                    for s in HalfStroke:
-                        self._strength[wing, s] = 0.0
-        return self._confirmations(stats)
+            if not strike_shaped(fwd, bwd, self._freeze) and not self._active[wing]:
+                calm_wings.append(wing)
+        if calm_wings:
+            self.reference.adapt(stats, tuple(calm_wings), values)
+        self._hits.append(Hit(stats.index, stats.t_s, balance(rises), struck) if struck else None)
+        return self._confirmation(stats)
 
-    def _count(self, wing: Wing, sweep: HalfStroke) -> int:
-        """Hits of (wing, sweep) in the window."""
-        return sum(h is not None for h in self._hits[wing, sweep])
+    def _confirmation(self, stats: WingbeatStats) -> list[CollisionEvent]:
+        """An event once ``confirm_wingbeats`` wingbeats of the window held a hit, of any
+        wing and sweep (see the module docstring)."""
+        hits = [h for h in self._hits if h is not None]
+        if len(hits) < self._confirm:
+            return []
+        counts = {pair: sum(pair in h.pairs for h in hits) for pair in PAIRS}
+        # the sweep struck most often (the later hit's on a tie), the wings struck in it
+        last = hits[-1]
 
-    def _confirmations(self, stats: WingbeatStats) -> list[CollisionEvent]:
-        events = []
-        half_confirm = (self._confirm + 1) // 2
-        for sweep in HalfStroke:
-            ready = [
-                wing
-                for wing in Wing
-                if not self._active[wing] and self._count(wing, sweep) >= self._confirm
-            ]
-            if not ready:
-                continue
-            if len(ready) == 1:
-                other = Wing.RIGHT if ready[0] is Wing.LEFT else Wing.LEFT
-                if not self._active[other] and self._count(other, sweep) >= half_confirm:
-                    ready.append(other)
-            events.append(self._event(stats, frozenset(ready), sweep))
-        return events
+        def weight(sweep: HalfStroke) -> tuple[int, bool]:
+            return max(counts[w, sweep] for w in Wing), any(p[1] is sweep for p in last.pairs)
 
-    def _event(
-        self, stats: WingbeatStats, wings: frozenset[Wing], sweep: HalfStroke
-    ) -> CollisionEvent:
-        """The event of ``wings`` struck in ``sweep``; their hits are spent and their
-        episodes begin."""
-        pairs = [(w, sweep) for w in wings]
-        strongest = max(pairs, key=lambda p: self._strength[p])
-        # the first counted wingbeat of the pairs within the window's span of wingbeats:
-        # the likeliest moment of contact
-        oldest = stats.index - self._window
-        first = min(
-            (h for p in pairs for h in self._hits[p] if h is not None and h[0] > oldest),
-            key=lambda h: h[1],
-            default=(stats.index, stats.t_s, balance(self.last_rises)),
+        sweep = max(HalfStroke, key=weight)
+        wings = frozenset(w for w in Wing if counts[w, sweep] > 0)
+        strongest = max(
+            ((h.pairs[p], p) for h in hits for p in h.pairs if p[1] is sweep),
+            key=lambda x: x[0][0],
         )
-        for wing in wings:
+        (strength, half), _ = strongest
+        first = hits[0]
+        for wing in Wing:
             self._active[wing] = True
-        for pair in pairs:
-            self._hits[pair].clear()  # these hits are spent on this event
-        return CollisionEvent(
-            stats.t_s,
-            Direction.of(wings, sweep),
-            self._strength[strongest],
-            self._sensed[strongest],
-            stats.index,
-            first[1],
-            first[2],
-        )
+            self._quiet[wing] = 0
+        self._hits.clear()  # these hits are spent on this event
+        return [
+            CollisionEvent(
+                stats.t_s,
+                Direction.of(wings, sweep),
+                strength,
+                half,
+                stats.index,
+                first.t_s,
+                first.balance,
+            )
+        ]

@@ -85,7 +85,9 @@ class CollisionEvent:
     likeliest moment of contact (confirmation comes later, when the robot may have bounced
     away and the wingbeats after an impact load the half-strokes too); ``balance``: that
     wingbeat's :func:`~flapnav.flight.collision.balance`, which says the wing in free flight
-    (:func:`~flapnav.flight.navigation.resolve_direction`)."""
+    (:func:`~flapnav.flight.navigation.resolve_direction`); ``recoil_rad_s`` and
+    ``yaw_recoil_rad_s``: the body's roll- and yaw-rate recoil around that wingbeat, where a
+    gyro measured it (:meth:`~flapnav.flight.body.BodyRates.recoil`)."""
 
     t_s: float
     direction: Direction
@@ -95,6 +97,7 @@ class CollisionEvent:
     impact_t_s: float | None = None
     balance: float | None = None
     recoil_rad_s: float | None = None
+    yaw_recoil_rad_s: float | None = None
 
     kind = EventKind.COLLISION
 
@@ -178,6 +181,7 @@ def event_json(event: Event) -> dict[str, Any]:
             impact_t=None if event.impact_t_s is None else _round(event.impact_t_s, 4),
             balance=_round(event.balance, 3),
             recoil_rad_s=_round(event.recoil_rad_s, 3),
+            yaw_recoil_rad_s=_round(event.yaw_recoil_rad_s, 3),
             wingbeat=event.wingbeat,
         )
     elif isinstance(event, GroundEvent):

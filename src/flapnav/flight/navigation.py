@@ -47,37 +47,53 @@ STRIKE_REACH_M: dict[Direction, tuple[float, float]] = {
 }
 
 
-ONE_WING_BALANCE = 1.9  # |balance| from which a strike in flight was one wing's
-ONE_WING_RECOIL_RAD_S = 1.3  # and |roll-rate recoil| from which the gyro agrees
+ONE_WING_BALANCE = 1.9  # |balance| from which a strike in flight was one wing's (no gyro)
+ONE_WING_ROLL_RAD_S = 1.4  # |roll-rate recoil| from which it was one wing's
+ONE_WING_YAW_RAD_S = 2.0  # and |yaw-rate recoil|
 
 
 def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
     """The direction of a strike in flight: the sweep from the route's travel, the wing(s)
-    from the strike's balance.
+    from the body's recoil (or, without a gyro, from the strike's balance).
 
     On the stand a strike raises the struck wing's loaded half-stroke most, which tells the
     wing and the sweep. In flight the body recoils from the touch and rocks the other wing,
     and then the controller reacts: flown into walls from six directions (``flapnav
     strikes``), the raw direction of the first strike was right in 6 flights of 30. The
-    touching wingbeat's balance (ρ_backward − ρ_forward of the left wing minus the right's)
-    says the wing, whichever the sweep: about +2 to +6 for the left wing alone, −2 to −6 for
-    the right, mostly within ±1.9 when both touch. The sweep it cannot say; but a robot flying a
-    route leg with a body-x component runs into what is ahead of it (behind it, flying
-    backward), also when the strike is confirmed while it backs off (confirmation can come
-    a second after the touch that started the retreat). A head-on touch in which one wing
-    leads can give a one-wing balance too; where the IMU measured the body's roll-rate
-    recoil (``recoil_rad_s``), one wing is taken only when the recoil agrees (at least
-    ``ONE_WING_RECOIL_RAD_S``: 1.4-4.7 rad/s for one wing's touches, under 1.1 for nine in
-    ten head-on ones). On a leg along body y, or without a balance, the sensed direction
-    stands."""
+    sweep the currents cannot say; but a robot flying a route leg with a body-x component
+    runs into what is ahead of it (behind it, flying backward), also when the strike is
+    confirmed while it backs off (confirmation can come a second after the touch that
+    started the retreat).
+
+    The wing(s), where the gyro measured the recoil (:mod:`flapnav.flight.body`): a touch
+    of one wing rolls the body by ``ONE_WING_ROLL_RAD_S`` or more and turns it in yaw by
+    ``ONE_WING_YAW_RAD_S`` or more (over 120 battery flights: 1.3-15 and 2.7-91 rad/s; a
+    head-on touch of both wings stays under 1.6 rad/s in roll, 9 in 10 under 1.1). Which
+    wing, three cues vote, each read in the sweep's sense s (+1 forward, −1 backward): the
+    left wing when s·yaw < 0, when s·roll < 0, and when the balance is positive (the touching
+    wingbeat's ρ_backward − ρ_forward of the left wing minus the right's, with the body's
+    rotation taken out by the in-flight model). Alone they were right for 86 %, 83 % and 80 %
+    of 76 one-wing touches; the majority for 95 %. Without a gyro the balance decides alone:
+    one wing from ±``ONE_WING_BALANCE``. On a leg along body y, or with neither, the sensed
+    direction stands."""
     along = float(travel[0])
-    if abs(along) < 0.3 or event.balance is None:
+    if abs(along) < 0.3:
         return event.direction
     sweep = HalfStroke.FORWARD if along > 0 else HalfStroke.BACKWARD
-    recoiled = event.recoil_rad_s is None or abs(event.recoil_rad_s) >= ONE_WING_RECOIL_RAD_S
-    if event.balance >= ONE_WING_BALANCE and recoiled:
+    sense = 1.0 if sweep is HalfStroke.FORWARD else -1.0
+    yaw, roll, balance = event.yaw_recoil_rad_s, event.recoil_rad_s, event.balance
+    if yaw is not None and roll is not None:
+        if abs(roll) >= ONE_WING_ROLL_RAD_S and abs(yaw) >= ONE_WING_YAW_RAD_S:
+            votes = [sense * yaw < 0.0, sense * roll < 0.0]
+            votes.append(votes[0] if balance is None else balance > 0.0)
+            wings = frozenset((Wing.LEFT if sum(votes) >= 2 else Wing.RIGHT,))
+        else:
+            wings = frozenset(Wing)
+    elif balance is None:
+        return event.direction
+    elif balance >= ONE_WING_BALANCE:
         wings = frozenset((Wing.LEFT,))
-    elif event.balance <= -ONE_WING_BALANCE and recoiled:
+    elif balance <= -ONE_WING_BALANCE:
         wings = frozenset((Wing.RIGHT,))
     else:
         wings = frozenset(Wing)

@@ -1,10 +1,12 @@
 """The perception pipeline: wingbeat statistics feeding the three detectors, sample by sample.
 
 ``Perception.update(t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a)``
-(or ``update_frame(frame)``) takes one sample and returns the events it confirmed (with the
-gyro's roll rate, where the sample has one, each collision event carries the body's recoil:
-:class:`~flapnav.flight.collision.RollRecoil`): the same
-object runs online in flight and offline on a recording (``flapnav sense``). With
+(or ``update_frame(frame)``) takes one sample and returns the events it confirmed: the same
+object runs online in flight and offline on a recording (``flapnav sense``). Where samples
+carry the gyro's body rates (``gyro_rad_s``), the strike detector judges each wingbeat
+against free currents moved by the body's rotation and the drive (the in-flight model,
+:mod:`flapnav.flight.inflight`), and each collision event carries the body's recoil
+(:class:`~flapnav.flight.body.BodyRates`); without them, by the drive alone. With
 ``record=True`` it also keeps every wingbeat's statistics, clearance estimate and strike
 rises (:attr:`history`) for figures. Each wingbeat's means are first corrected for the
 drive bias (the ground calibration's :class:`~flapnav.flight.calibration.BiasResponse`,
@@ -32,13 +34,15 @@ same state. :attr:`sensed` says whether the last call fed a wingbeat to the dete
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
+from flapnav.flight.body import BodyRates
 from flapnav.flight.calibration import GroundCalibration, WallBounds
-from flapnav.flight.collision import RollRecoil, StrikeDetector, strike_like
-from flapnav.flight.events import ClearanceEstimate, Event
+from flapnav.flight.collision import StrikeDetector, strike_like
+from flapnav.flight.events import ClearanceEstimate, CollisionEvent, Event
 from flapnav.flight.ground import GroundDetector
 from flapnav.flight.gust import GustDetector
+from flapnav.flight.inflight import FlightModel
 from flapnav.flight.reference import FlightReference
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats, WingbeatTracker, WingStats
 from flapnav.frames import SensorFrame
@@ -57,6 +61,7 @@ class WingbeatRecord:
     stats: WingbeatStats
     estimate: ClearanceEstimate | None
     rises: dict[tuple[Wing, HalfStroke], float]
+    features: tuple[float, ...] | None = None  # the in-flight model's (inflight.FEATURES)
 
 
 class Perception:
@@ -69,12 +74,19 @@ class Perception:
         *,
         tracker: WingbeatTracker | None = None,
         reference: FlightReference | None = None,
+        flight_model: FlightModel | None = None,
         record: bool = False,
         strike_like_rise: float = 0.5,
         range_margin_v: float = 0.25,
         max_split: float = 0.03,
         settle_wingbeats: int = 4,
+        recoil_lead_s: float = 0.015,
+        recoil_hold_s: float = 0.05,
     ) -> None:
+        self.recoil_lead_s = recoil_lead_s
+        self.recoil_hold_s = recoil_hold_s
+        self._pending: list[tuple[CollisionEvent, float]] = []
+        self._gyro = False
         ground = ground or GroundCalibration.default()
         bounds = bounds or WallBounds.default()
         self.tracker = tracker or WingbeatTracker()
@@ -82,8 +94,8 @@ class Perception:
         self.sensed = False
         self.bias_response = ground.bias_response
         self.ground = GroundDetector(ground)
-        self.strikes = StrikeDetector(bounds)
-        self.recoil = RollRecoil()
+        self.strikes = StrikeDetector(bounds, model=flight_model or FlightModel.default())
+        self.body = BodyRates()
         self.gusts = GustDetector(bounds)
         self.strike_like_rise = strike_like_rise
         self.voltage_range_v = (
@@ -109,16 +121,20 @@ class Perception:
         current_left_a: float,
         current_right_a: float,
         reference_clearance_chords: float = math.nan,
-        roll_rate_rad_s: float = math.nan,
+        gyro_rad_s: tuple[float, float, float] | None = None,
     ) -> list[Event]:
         self.sensed = False
-        if not math.isnan(roll_rate_rad_s):
-            self.recoil.add(t_s, roll_rate_rad_s)
+        released: list[Event] = []
+        if gyro_rad_s is not None and not math.isnan(gyro_rad_s[0]):
+            self.body.add(t_s, *gyro_rad_s)
+            self._gyro = True
+        if self._pending:
+            released = self._release(t_s)
         stats = self.tracker.update(
             t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a
         )
         if stats is None:
-            return []
+            return released
         reference = self.reference
         if reference is not None:
             if reference_clearance_chords > 0.0:
@@ -126,12 +142,12 @@ class Perception:
                 reference.add(
                     stats if bias is None else bias.correct(stats), reference_clearance_chords
                 )
-                return []
+                return released
             if reference_clearance_chords == 0.0 or reference.wingbeats == 0:
-                return []  # the rest of the manoeuvre, or nothing referenced yet
+                return released  # the rest of the manoeuvre, or nothing referenced yet
             stats = reference.correct(stats)
         self.sensed = True
-        return self.update_wingbeat(stats)
+        return released + self.update_wingbeat(stats)
 
     def update_frame(
         self, frame: SensorFrame, reference_clearance_chords: float = math.nan
@@ -144,7 +160,7 @@ class Perception:
             frame.current_left_a,
             frame.current_right_a,
             reference_clearance_chords,
-            math.nan if gyro is None else float(gyro[0]),
+            None if gyro is None else (float(gyro[0]), float(gyro[1]), float(gyro[2])),
         )
 
     def calibrated(self, stats: WingbeatStats) -> bool:
@@ -193,14 +209,47 @@ class Perception:
         ratio = self.ground_ratio(stats)
         self.strikes.reference.ground_ratio = ratio
         self.gusts.reference.ground_ratio = ratio
-        events: list[Event] = [self.recoil.annotate(e) for e in self.strikes.update(stats)]
-        events += self.gusts.update(stats)
+        t_end = stats.t_s
+        rates = self.body.wingbeat_rates(t_end - stats.period_s, t_end)
+        self._pending += [(e, stats.period_s) for e in self.strikes.update(stats, rates)]
+        released = self._release(t_end) if self._pending else []
+        events: list[Event] = list(self.gusts.update(stats))
         rises = self.strikes.last_rises
         disturbed = strike_like(rises, self.strike_like_rise)
         events += self.ground.update(stats, disturbed=disturbed)
         if self.history is not None:
             self.history.append(
-                WingbeatRecord(stats, self.ground.estimate, dict(self.strikes.last_rises))
+                WingbeatRecord(
+                    stats,
+                    self.ground.estimate,
+                    dict(self.strikes.last_rises),
+                    self.strikes.last_features,
+                )
             )
         self.events += events
-        return events
+        return released + events
+
+    def _release(self, t_s: float) -> list[Event]:
+        """The collision events held back until the gyro covered their recoil (at most
+        ``recoil_hold_s``; at once without a gyro), annotated (:meth:`_recoiled`)."""
+        ready, waiting = [], []
+        for event, period in self._pending:
+            impact = event.t_s if event.impact_t_s is None else event.impact_t_s
+            covered = t_s >= impact + self.body.departure_s
+            late = t_s >= event.t_s + self.recoil_hold_s
+            (ready if covered or late or not self._gyro else waiting).append((event, period))
+        self._pending = waiting
+        released: list[Event] = [self._recoiled(e, period) for e, period in ready]
+        self.events += released
+        return released
+
+    def _recoiled(self, event: CollisionEvent, period_s: float) -> CollisionEvent:
+        """The event with the body's roll and yaw recoil over its first counted wingbeat
+        (from ``recoil_lead_s`` before its start), where the gyro covers it."""
+        if event.impact_t_s is None:
+            return event
+        start = event.impact_t_s - period_s - self.recoil_lead_s
+        recoil = self.body.recoil(start, event.impact_t_s)
+        if recoil is None:
+            return event
+        return replace(event, recoil_rad_s=recoil[0], yaw_recoil_rad_s=recoil[1])

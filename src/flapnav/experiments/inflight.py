@@ -1,0 +1,226 @@
+"""``flapnav calibrate flight``: the in-flight current model, fitted on free flights.
+
+The strike detector judges each wingbeat against free currents moved by the body's rotation
+and the drive (:mod:`flapnav.flight.inflight`). This fits that model. By default it flies
+``flights`` sorties over an open floor (:func:`sortie_world`: a route flown forward,
+sideways and backward, with 1 m/s gusts of 1 s from the four sides, in an order that turns
+with the sortie), each sensing with its wings as in any flight; with ``logs`` it reads
+recorded flights instead (CSV recordings of a real robot, or flight logs: no obstacle may be
+touched in them). Either way only the sensor columns are used: each recording is replayed
+through the flight software's perception with no in-flight correction
+(:func:`~flapnav.experiments.sense.replay`), and every wingbeat's features and rises are
+kept; the least-squares fit (:func:`~flapnav.flight.inflight.fit_flight_model`) leaves out
+the wingbeats that do not look free.
+
+Writes ``DIR/flight_model.json`` (the model: copy it over ``src/flapnav/data/
+flight_model.json`` to make it the default), ``DIR/flight_model.png`` (each half-stroke's
+rise before and after the model, and the measured against the predicted rise) and, when it
+flies, each sortie's run folder ``DIR/sortie-<k>/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from flapnav import __version__
+from flapnav.argtypes import positive
+from flapnav.config import ConfigError
+from flapnav.experiments.executor import Task, run_tasks
+from flapnav.experiments.flight import FlightOptions, fly
+from flapnav.experiments.sense import replay
+from flapnav.flight.calibration import GroundCalibration, WallBounds
+from flapnav.flight.inflight import FEATURES, PAIRS, FlightModel, fit_flight_model
+from flapnav.recorded import read_recording
+from flapnav.world import World, parse_world
+
+SORTIE_TIME_LIMIT_S = 45.0
+GUST_START_S = (12.0, 17.0, 22.0, 27.0)  # one per side, after take-off and the reference
+GUST_VELOCITIES = ((-1.0, 0.0), (0.0, 1.0), (1.0, 0.0), (0.0, -1.0))  # the air's, m/s
+# the first leg's terrain (centred on y = -0.05, 0.5 m wide, so the third leg at y = 0.35
+# flies over the floor): even sorties a 20 degree ramp up to 0.104 m with a flat top and a
+# drop, as the terrain scenario's; odd sorties three 1.5 cm steps up, as the stairs'
+RAMP = """
+[[box]]
+name = "ramp"
+center = [-0.055081, -0.05, 0.047425]
+size = [0.3048, 0.5, 0.01]
+euler_deg = [0.0, -20.0, 0.0]
+
+[[box]]
+name = "ramp-top"
+center = [0.143209, -0.05, 0.052124]
+size = [0.113582, 0.5, 0.104248]
+"""
+STAIRS = "".join(
+    f"""
+[[box]]
+name = "step-{k + 1}"
+center = [{x}, -0.05, {0.5 * h}]
+size = [{w}, 0.5, {h}]
+"""
+    for k, (x, w, h) in enumerate(((-0.10, 0.10, 0.015), (0.0, 0.10, 0.03), (0.15, 0.20, 0.045)))
+)
+
+
+def sortie_world(index: int) -> World:
+    """Sortie ``index``: out along +x over a ramp or steps, across along +y, back along −x
+    over the floor (so flown forward, sideways and backward), with a 1 m/s gust of 1 s from
+    each side; the sides' order turns by one with each sortie."""
+    gusts = []
+    for k, start in enumerate(GUST_START_S):
+        vx, vy = GUST_VELOCITIES[(k + index) % len(GUST_VELOCITIES)]
+        gusts.append(
+            f"[[gust]]\nstart_s = {start}\nduration_s = 1.0\nvelocity = [{vx}, {vy}, 0.0]\n"
+        )
+    terrain = RAMP if index % 2 == 0 else STAIRS
+    text = f"""
+name = "flight-model-sortie-{index}"
+description = "in-flight current model sortie {index}: terrain, open floor, gusts from four sides"
+floor = true
+{terrain}
+[mission]
+start = [-0.35, 0.0]
+goal = [-0.35, 0.35]
+waypoints = [[0.35, 0.0], [0.35, 0.35]]
+cruise_speed = 0.10
+clearance_chords = 3.3
+time_limit_s = {SORTIE_TIME_LIMIT_S}
+
+{"".join(gusts)}"""
+    return parse_world(text, f"<in-flight model sortie {index}>")
+
+
+def fly_sortie(index: int, out_dir: str, *, seed: int) -> str:
+    """Fly sortie ``index`` (a task); the path of its log."""
+    folder = Path(out_dir) / f"sortie-{index}"
+    fly(sortie_world(index), folder, FlightOptions(seed=seed, sense=True, figures=False))
+    return str(folder / "log.parquet")
+
+
+def wingbeat_table(
+    path: str | Path, ground: GroundCalibration, bounds: WallBounds
+) -> tuple[np.ndarray, np.ndarray]:
+    """(features, uncorrected rises) of every judged wingbeat of a recording."""
+    perception = replay(read_recording(path), ground, bounds, FlightModel.none())
+    rows = [r for r in perception.history or [] if r.rises and r.features is not None]
+    values = np.array([r.features for r in rows], float).reshape(-1, len(FEATURES))
+    rises = np.array([[r.rises[p] for p in PAIRS] for r in rows], float).reshape(-1, len(PAIRS))
+    return values, rises
+
+
+@dataclass(frozen=True)
+class FlightModelFit:
+    model: FlightModel
+    recordings: list[str]
+    values: np.ndarray  # wingbeats × FEATURES
+    rises: np.ndarray  # wingbeats × PAIRS, uncorrected
+    out_dir: Path
+
+
+def calibrate_flight(
+    out_dir: str | Path,
+    flights: int = 6,
+    *,
+    logs: Sequence[str | Path] | None = None,
+    workers: int | None = None,
+    base_seed: int = 0,
+    progress: bool = True,
+) -> FlightModelFit:
+    """Fly the sorties (or read ``logs``), fit the model, write the files (module docstring)."""
+    out_dir = Path(out_dir)
+    ground, bounds = GroundCalibration.default(), WallBounds.default()
+    if logs:
+        paths = [str(p) for p in logs]
+        for p in paths:
+            read_recording(p)  # every recording is checked before anything is written
+        out_dir.mkdir(parents=True, exist_ok=True)
+        source = f"flapnav calibrate flight --logs ({len(paths)} recordings; flapnav {__version__})"
+    else:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        tasks = [Task(fly_sortie, (k, str(out_dir)), label=f"sortie {k}") for k in range(flights)]
+        paths = run_tasks(
+            tasks, workers=workers, seed=base_seed, description="sorties", progress=progress
+        )
+        source = (
+            f"flapnav calibrate flight --flights {flights} --seed {base_seed} "
+            f"(flapnav {__version__}; simulated open-floor sorties with 1 m/s gusts)"
+        )
+    tables = [wingbeat_table(p, ground, bounds) for p in paths]
+    values = np.vstack([v for v, _ in tables])
+    rises = np.vstack([r for _, r in tables])
+    try:
+        model = fit_flight_model(values, rises, source)
+    except ValueError as err:
+        raise ConfigError("command line", "--logs" if logs else "--flights", str(err)) from None
+    model.save(out_dir / "flight_model.json")
+    flight_model_figure(model, values, rises, out_dir / "flight_model.png")
+    return FlightModelFit(model, paths, values, rises, out_dir)
+
+
+def flight_model_figure(
+    model: FlightModel, values: np.ndarray, rises: np.ndarray, path: Path
+) -> None:
+    """Per half-stroke, the rms rise before and after the model; and measured against
+    predicted rise over the fitted wingbeats."""
+    import matplotlib.pyplot as plt
+
+    from flapnav.plots import save_figure
+
+    names = [f"{w.value} {h.value}" for w, h in PAIRS]
+    fig, (bars, scatter) = plt.subplots(1, 2, figsize=(11.0, 4.4))
+    x = np.arange(len(PAIRS))
+    bars.bar(x - 0.2, [model.free_rise[p] for p in PAIRS], 0.4, label="free current only")
+    bars.bar(x + 0.2, [model.residual_rise[p] for p in PAIRS], 0.4, label="with the model")
+    bars.set_xticks(x, names, rotation=20)
+    bars.set_ylabel("rms rise ρ in free flight")
+    bars.set_title(f"{model.wingbeats} free wingbeats")
+    bars.legend()
+    free = np.all(np.abs(rises) < 1.5, axis=1)
+    for k, (pair, name) in enumerate(zip(PAIRS, names, strict=True)):
+        predicted = values[free] @ np.array(model.coefficients[pair])
+        measured = rises[free, k] - rises[free, k].mean()
+        scatter.plot(predicted, measured, ".", ms=2, alpha=0.4, label=name)
+    lim = 1.5
+    scatter.plot([-lim, lim], [-lim, lim], "k--", lw=0.8)
+    scatter.set_xlim(-lim, lim)
+    scatter.set_ylim(-lim, lim)
+    scatter.set_xlabel("predicted rise ρ")
+    scatter.set_ylabel("measured rise ρ (about its mean)")
+    scatter.legend(markerscale=4, fontsize=8)
+    fig.suptitle("in-flight current model: body rates and drive")
+    save_figure(fig, path)
+
+
+def _cmd_flight(args: argparse.Namespace) -> int:
+    fit = calibrate_flight(
+        args.out, args.flights, logs=args.logs, workers=args.workers, base_seed=args.seed
+    )
+    model = fit.model
+    before = np.mean([model.free_rise[p] for p in PAIRS])
+    after = np.mean([model.residual_rise[p] for p in PAIRS])
+    print(
+        f"in-flight current model: {model.wingbeats} free wingbeats from {len(fit.recordings)} "
+        f"recordings; rms rise {before:.3f} → {after:.3f}; wrote {args.out}/flight_model.json, "
+        "flight_model.png"
+    )
+    return 0
+
+
+def add_flight_parser(which: argparse._SubParsersAction) -> None:
+    """Register ``flapnav calibrate flight --out DIR [--flights N | --logs FILE ...]``."""
+    q = which.add_parser("flight", help="in-flight current model, from free flights")
+    q.add_argument("--out", type=Path, required=True)
+    q.add_argument("--flights", type=positive(int), default=6, help="sorties to fly (default 6)")
+    q.add_argument(
+        "--logs", type=Path, nargs="+", help="recorded free flights to fit instead of flying"
+    )
+    q.add_argument(
+        "--workers", type=positive(int), default=None, help="processes (default: all cores)"
+    )
+    q.add_argument("--seed", type=int, default=0, help="base seed of the sorties (default 0)")
+    q.set_defaults(run=_cmd_flight)
