@@ -17,8 +17,9 @@ import pytest
 
 import flapnav.flight
 from flapnav.experiments.trials import StandTrial, run_trials
+from flapnav.flight.body import BodyRates
 from flapnav.flight.calibration import GroundCalibration, WallBounds
-from flapnav.flight.collision import RollRecoil, StrikeDetector, balance, struck_in_flight
+from flapnav.flight.collision import StrikeDetector, balance, struck_in_flight
 from flapnav.flight.events import (
     ClearanceState,
     CollisionEvent,
@@ -29,7 +30,9 @@ from flapnav.flight.events import (
     event_json,
 )
 from flapnav.flight.ground import GroundDetector, invert_curve
+from flapnav.flight.inflight import FEATURES, FlightModel
 from flapnav.flight.navigation import ONE_WING_BALANCE
+from flapnav.flight.perception import Perception
 from flapnav.flight.waveform import WingKinematics
 from flapnav.flight.wingbeat import HalfStroke, HalfStrokeStats, Wing, WingbeatStats, WingStats
 
@@ -247,18 +250,42 @@ def test_strikes_in_free_flight_gust_from_the_side_and_balance() -> None:
     assert abs(balance(_rises(0.3, 0.7, 0.2, 0.75))) < ONE_WING_BALANCE  # both wings
 
 
-def test_roll_recoil_from_the_gyro() -> None:
-    recoil = RollRecoil()
-    event = CollisionEvent(1.2, Direction.FRONT, 1.5, HalfStroke.BACKWARD, 30, 1.0, 2.5)
-    assert recoil.annotate(event).recoil_rad_s is None  # no gyro samples
+def test_body_rates_and_recoil_from_the_gyro() -> None:
+    body = BodyRates()
+    assert body.mean_rad_s(0.0, 1.0) is None and body.recoil(0.9, 1.0) is None  # no gyro
     for k in range(1500):
         t = k * 0.001
-        rate = 0.1 + (-2.0 if 0.99 <= t < 1.02 else 0.0)  # the left wing's recoil
-        recoil.add(t, rate)
-    assert recoil.annotate(event).recoil_rad_s == pytest.approx(-2.0)
-    late = dataclasses.replace(event, impact_t_s=1.49)  # the window not covered yet
-    assert recoil.annotate(late).recoil_rad_s is None
-    assert event_json(recoil.annotate(event))["recoil_rad_s"] == pytest.approx(-2.0)
+        # a touch of one wing: the body rolls one way and yaws, then rebounds further
+        roll = 0.1 + (-2.0 if 0.99 <= t < 1.02 else 0.0)
+        yaw = 0.2 + (3.0 if 0.99 <= t < 1.0 else 0.0) + (-6.0 if 1.0 <= t < 1.01 else 0.0)
+        body.add(t, roll, 0.5, yaw)
+    assert body.mean_rad_s(0.5, 0.9) == pytest.approx((0.1, 0.5, 0.2))
+    now, before = body.wingbeat_rates(0.6, 0.7)
+    assert now == pytest.approx((0.1, 0.5, 0.2)) and before == pytest.approx(now)
+    roll, yaw = body.recoil(0.97, 1.0)
+    assert roll == pytest.approx(-2.0) and yaw < -5.9  # the larger swing, sign kept
+    assert body.recoil(1.45, 1.51) is None  # the samples do not reach that far
+
+
+def test_collision_events_carry_the_recoil_once_the_gyro_covers_it() -> None:
+    event = CollisionEvent(1.02, Direction.FRONT, 1.5, HalfStroke.BACKWARD, 30, 1.0, 2.5)
+    perception = Perception()
+    perception._pending = [(event, 1 / 34)]
+    for k in range(1020):
+        perception.body.add(k * 0.001, 0.1 - (2.0 if 0.99 <= k * 0.001 < 1.02 else 0.0), 0, 0)
+    perception._gyro = True
+    assert perception._release(1.02) == []  # held: its recoil is not covered yet
+    for k in range(1020, 1040):
+        perception.body.add(k * 0.001, 0.1, 0.0, 0.0)
+    (released,) = perception._release(1.04)
+    assert released.recoil_rad_s == pytest.approx(-2.0)
+    assert event_json(released)["recoil_rad_s"] == pytest.approx(-2.0)
+    assert event_json(released)["yaw_recoil_rad_s"] == pytest.approx(0.0)
+    # without a gyro an event goes out at once, with no recoil
+    perception = Perception()
+    perception._pending = [(event, 1 / 34)]
+    (released,) = perception._release(1.02)
+    assert released.recoil_rad_s is None and released.yaw_recoil_rad_s is None
 
 
 def test_wingbeats_with_a_changing_drive_are_not_judged() -> None:
@@ -269,30 +296,75 @@ def test_wingbeats_with_a_changing_drive_are_not_judged() -> None:
         struck[wing, HalfStroke.BACKWARD] = 1.3 * bounds.bound_a(wing, HalfStroke.BACKWARD, 12.0)
         fwd = bounds.bound_a(wing, HalfStroke.FORWARD, 12.0) - free[wing, HalfStroke.FORWARD]
         struck[wing, HalfStroke.FORWARD] = free[wing, HalfStroke.FORWARD] + 0.6 * fwd
-    detector = StrikeDetector(bounds)
+    detector = StrikeDetector(bounds, model=FlightModel.none())
     for k in range(3):
         detector.update(_stats(k, free))
-    # the controller reacting: the bias jumps by 0.5 V, then the wings' amplitudes differ
+    # the controller reacting: the bias jumps by 1.5 V, then the wings' amplitudes differ
     jumped = dataclasses.replace(
         _stats(3, struck),
-        left=dataclasses.replace(_stats(3, struck).left, bias_v=0.5),
-        right=dataclasses.replace(_stats(3, struck).right, bias_v=0.5),
+        left=dataclasses.replace(_stats(3, struck).left, bias_v=1.5),
+        right=dataclasses.replace(_stats(3, struck).right, bias_v=1.5),
     )
     assert not detector.steady_drive(jumped)
     events = detector.update(jumped)
     apart = _stats(4, struck)
     apart = dataclasses.replace(
         apart,
-        left=dataclasses.replace(apart.left, amplitude_v=12.4, bias_v=0.5),
-        right=dataclasses.replace(apart.right, bias_v=0.5),
+        left=dataclasses.replace(apart.left, amplitude_v=13.0, bias_v=1.5),
+        right=dataclasses.replace(apart.right, bias_v=1.5),
     )
     assert not detector.steady_drive(apart)
     events += detector.update(apart)
-    assert not events and detector._count(Wing.LEFT, HalfStroke.FORWARD) == 0
-    # steady again (after the bias has come back): the same wingbeats count
-    detector.update(_stats(5, free))
-    events = [e for k in range(6, 9) for e in detector.update(_stats(k, struck))]
-    assert [e.direction for e in events] == [Direction.FRONT]
+    assert not events
+    # steady again: the struck wingbeats count from here, two of them confirm
+    detector.update(_stats(5, dict(free)))
+    detector.update(_stats(6, free))
+    events = [e for k in range(7, 10) for e in detector.update(_stats(k, struck))]
+    assert [(e.direction, e.wingbeat) for e in events] == [(Direction.FRONT, 8)]
+
+
+def test_hits_of_different_wings_and_sweeps_confirm_together() -> None:
+    bounds = WallBounds.default()
+    free = _free(bounds)
+    detector = StrikeDetector(bounds, model=FlightModel.none())
+    left_fwd, right_back = dict(free), dict(free)
+    left_fwd[Wing.LEFT, HalfStroke.BACKWARD] = 1.3 * bounds.bound_a(
+        Wing.LEFT, HalfStroke.BACKWARD, 12.0
+    )
+    right_back[Wing.RIGHT, HalfStroke.FORWARD] = 1.3 * bounds.bound_a(
+        Wing.RIGHT, HalfStroke.FORWARD, 12.0
+    )
+    pattern = [free] * 3 + [left_fwd] + [free] * 10 + [right_back] + [free] * 3
+    events = [e for k, h in enumerate(pattern) for e in detector.update(_stats(k, h))]
+    assert len(events) == 1 and events[0].wingbeat == 14
+    assert events[0].impact_t_s == pytest.approx(_stats(3, free).t_s)  # the first hit's
+
+
+def test_the_in_flight_model_takes_out_the_body_rotation() -> None:
+    """A yaw rate moves current between the half-strokes, one wing's one way and the
+    other's the other way, like a touch of one wing; the model predicts it."""
+    bounds = WallBounds.default()
+    free = _free(bounds)
+    yawing = dict(free)
+    for wing, sign in ((Wing.LEFT, 1.0), (Wing.RIGHT, -1.0)):
+        for half, h in ((HalfStroke.FORWARD, 1.0), (HalfStroke.BACKWARD, -0.3)):
+            margin = bounds.half(wing, half).margin_a(12.0, bounds.bound_fraction)
+            yawing[wing, half] = free[wing, half] + sign * h * 1.2 * margin
+    coef = {}
+    for wing, sign in ((Wing.LEFT, 1.0), (Wing.RIGHT, -1.0)):
+        for half, h in ((HalfStroke.FORWARD, 1.0), (HalfStroke.BACKWARD, -0.3)):
+            values = [0.0] * len(FEATURES)
+            values[FEATURES.index("previous_yaw_rate_rad_s")] = sign * h * 1.2
+            coef[wing, half] = tuple(values)
+    model = dataclasses.replace(FlightModel.none(), coefficients=coef)
+    rates = ((0.0, 0.0, 1.0), (0.0, 0.0, 1.0))  # 1 rad/s of yaw, this wingbeat and the last
+    for m, expected in ((FlightModel.none(), True), (model, False)):
+        detector = StrikeDetector(bounds, model=m)
+        for k in range(150):  # a settled baseline
+            detector.update(_stats(k, free))
+        events = [e for k in range(150, 154) for e in detector.update(_stats(k, yawing), rates)]
+        assert bool(events) is expected
+        assert detector.last_features[FEATURES.index("yaw_rate_rad_s")] == 1.0
 
 
 def json_ok(event) -> bool:

@@ -112,8 +112,8 @@ def test_side_strike_shifts_away_from_the_struck_side(direction, sign):
 
 def test_a_strike_in_flight_takes_its_sweep_from_the_travel_and_its_wing_from_the_balance():
     forward, sideways = np.array([1.0, 0.0]), np.array([0.0, 1.0])
-    # moving along body x: what it runs into is ahead, whichever sweep the currents said;
-    # the balance says the wing: strongly positive the left, strongly negative the right
+    # without a gyro: moving along body x, what it runs into is ahead, whichever sweep the
+    # currents said; the balance says the wing: strongly positive the left, negative the right
     assert resolve_direction(strike(Direction.BACK_RIGHT, balance=2.5), forward) is (
         Direction.FRONT_LEFT
     )
@@ -124,16 +124,36 @@ def test_a_strike_in_flight_takes_its_sweep_from_the_travel_and_its_wing_from_th
     assert resolve_direction(strike(Direction.FRONT, balance=-2.0), -forward) is (
         Direction.BACK_RIGHT
     )
-    # where the gyro measured the roll-rate recoil, one wing needs it to agree
-    head_on = CollisionEvent(5.0, Direction.FRONT_LEFT, 1.5, HalfStroke.FORWARD, 10, 4.9, 3.0, 0.4)
-    assert resolve_direction(head_on, forward) is Direction.FRONT
-    one_wing = CollisionEvent(5.0, Direction.BACK, 1.5, HalfStroke.FORWARD, 10, 4.9, 3.0, -2.1)
-    assert resolve_direction(one_wing, forward) is Direction.FRONT_LEFT
     # on a leg along body y, or with no balance: the sensed direction stands
     assert resolve_direction(strike(Direction.BACK_LEFT, balance=3.0), sideways) is (
         Direction.BACK_LEFT
     )
     assert resolve_direction(strike(Direction.BACK_LEFT), forward) is Direction.BACK_LEFT
+
+
+def recoiled(direction, balance, roll, yaw):
+    return CollisionEvent(5.0, direction, 1.5, HalfStroke.FORWARD, 10, 4.9, balance, roll, yaw)
+
+
+@pytest.mark.parametrize(
+    ("balance", "roll", "yaw", "travel", "expected"),
+    [
+        (3.0, 0.4, 1.0, 1.0, Direction.FRONT),  # too little recoil: both wings, head-on
+        (3.0, -1.0, -9.0, 1.0, Direction.FRONT),  # a yaw, but hardly a roll
+        (3.0, -2.1, -8.0, 1.0, Direction.FRONT_LEFT),  # all three cues: the left wing
+        (-1.0, 2.5, 9.0, 1.0, Direction.FRONT_RIGHT),
+        (3.0, 2.0, -8.0, 1.0, Direction.FRONT_LEFT),  # two of three
+        (-3.0, 2.0, -8.0, 1.0, Direction.FRONT_RIGHT),
+        (2.0, 3.0, 7.0, -1.0, Direction.BACK_LEFT),  # flown backward: yaw and roll turn sign
+        (-2.0, -3.0, -7.0, -1.0, Direction.BACK_RIGHT),
+        (0.0, -0.5, 0.8, -1.0, Direction.BACK),
+    ],
+)
+def test_the_gyro_recoil_says_one_wing_and_three_cues_vote_which(
+    balance, roll, yaw, travel, expected
+):
+    event = recoiled(Direction.FRONT_LEFT, balance, roll, yaw)
+    assert resolve_direction(event, np.array([travel, 0.0])) is expected
 
 
 def test_head_on_strikes_keep_going_round_and_one_wing_strikes_shift_away_from_that_side():

@@ -22,6 +22,7 @@ import numpy as np
 import flapnav
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.config import FlightParams
+from flapnav.flight.inflight import FlightModel
 from flapnav.flight.mission import Mission, MissionPlan, Phase
 from flapnav.flight.perception import Perception
 from flapnav.flight.reference import FlightReference
@@ -61,6 +62,7 @@ class FlightOptions:
     hover_s: float | None = None
     randomize: bool = False
     sense: bool = False  # wing-loading perception drives altitude and wall avoidance
+    in_flight_model: bool = True  # perception corrects by the in-flight current model
     time_limit_s: float | None = None  # default: the world's mission time limit
     figures: bool = True
 
@@ -121,7 +123,12 @@ def fly(
     perception = None
     if options.sense:
         ground, bounds = GroundCalibration.default(), WallBounds.default()
-        perception = Perception(ground, bounds, reference=FlightReference(ground, bounds))
+        perception = Perception(
+            ground,
+            bounds,
+            reference=FlightReference(ground, bounds),
+            flight_model=None if options.in_flight_model else FlightModel.none(),
+        )
     software = FlightSoftware(flight_params, mission, perception)
     time_limit = options.time_limit_s or (
         (options.hover_s + HOVER_OVERHEAD_S)

@@ -2,15 +2,20 @@
 
 The strike detector judges each wingbeat against free currents moved by the body's rotation
 and the drive (:mod:`flapnav.flight.inflight`). This fits that model. By default it flies
-``flights`` sorties over an open floor (:func:`sortie_world`: a route flown forward,
-sideways and backward, with 1 m/s gusts of 1 s from the four sides, in an order that turns
-with the sortie), each sensing with its wings as in any flight; with ``logs`` it reads
-recorded flights instead (CSV recordings of a real robot, or flight logs: no obstacle may be
-touched in them). Either way only the sensor columns are used: each recording is replayed
-through the flight software's perception with no in-flight correction
-(:func:`~flapnav.experiments.sense.replay`), and every wingbeat's features and rises are
-kept; the least-squares fit (:func:`~flapnav.flight.inflight.fit_flight_model`) leaves out
-the wingbeats that do not look free.
+``flights`` sorties (:func:`sortie_world`: a route flown forward, sideways and backward, the
+first leg over a ramp or steps) in still air, each sensing with its wings as in any flight
+but without the in-flight model (so that the fit does not depend on the model it replaces).
+Still air, because the model is to learn what the body's own turning does: with 1 m/s gusts
+in the sorties the fit also learnt each gust's pattern, and the detector then read the end
+of a gust as a strike (in 8-10 of the ten gust scenario flights, and at every gust's end in
+a 10-minute gusty hover), where the still-air fits (seeds 0 and 1) raised none. With
+``logs`` it reads recorded flights instead (CSV recordings of a real robot, or flight logs:
+no obstacle may be touched in them, and still air is best). Either way only the sensor
+columns are used: each recording is replayed through the flight software's perception with
+no in-flight correction (:func:`~flapnav.experiments.sense.replay`), and every wingbeat's
+features and rises are kept; the least-squares fit
+(:func:`~flapnav.flight.inflight.fit_flight_model`) leaves out the wingbeats that do not
+look free.
 
 Writes ``DIR/flight_model.json`` (the model: copy it over ``src/flapnav/data/
 flight_model.json`` to make it the default), ``DIR/flight_model.png`` (each half-stroke's
@@ -39,8 +44,6 @@ from flapnav.recorded import read_recording
 from flapnav.world import World, parse_world
 
 SORTIE_TIME_LIMIT_S = 45.0
-GUST_START_S = (12.0, 17.0, 22.0, 27.0)  # one per side, after take-off and the reference
-GUST_VELOCITIES = ((-1.0, 0.0), (0.0, 1.0), (1.0, 0.0), (0.0, -1.0))  # the air's, m/s
 # the first leg's terrain (centred on y = -0.05, 0.5 m wide, so the third leg at y = 0.35
 # flies over the floor): even sorties a 20 degree ramp up to 0.104 m with a flat top and a
 # drop, as the terrain scenario's; odd sorties three 1.5 cm steps up, as the stairs'
@@ -68,19 +71,12 @@ size = [{w}, 0.5, {h}]
 
 
 def sortie_world(index: int) -> World:
-    """Sortie ``index``: out along +x over a ramp or steps, across along +y, back along −x
-    over the floor (so flown forward, sideways and backward), with a 1 m/s gust of 1 s from
-    each side; the sides' order turns by one with each sortie."""
-    gusts = []
-    for k, start in enumerate(GUST_START_S):
-        vx, vy = GUST_VELOCITIES[(k + index) % len(GUST_VELOCITIES)]
-        gusts.append(
-            f"[[gust]]\nstart_s = {start}\nduration_s = 1.0\nvelocity = [{vx}, {vy}, 0.0]\n"
-        )
+    """Sortie ``index``: out along +x over a ramp (even sorties) or steps (odd), across along
+    +y, back along −x over the floor: flown forward, sideways and backward, in still air."""
     terrain = RAMP if index % 2 == 0 else STAIRS
     text = f"""
 name = "flight-model-sortie-{index}"
-description = "in-flight current model sortie {index}: terrain, open floor, gusts from four sides"
+description = "in-flight current model sortie {index}: terrain and open floor, still air"
 floor = true
 {terrain}
 [mission]
@@ -90,15 +86,15 @@ waypoints = [[0.35, 0.0], [0.35, 0.35]]
 cruise_speed = 0.10
 clearance_chords = 3.3
 time_limit_s = {SORTIE_TIME_LIMIT_S}
-
-{"".join(gusts)}"""
+"""
     return parse_world(text, f"<in-flight model sortie {index}>")
 
 
 def fly_sortie(index: int, out_dir: str, *, seed: int) -> str:
     """Fly sortie ``index`` (a task); the path of its log."""
     folder = Path(out_dir) / f"sortie-{index}"
-    fly(sortie_world(index), folder, FlightOptions(seed=seed, sense=True, figures=False))
+    options = FlightOptions(seed=seed, sense=True, in_flight_model=False, figures=False)
+    fly(sortie_world(index), folder, options)
     return str(folder / "log.parquet")
 
 
@@ -124,7 +120,7 @@ class FlightModelFit:
 
 def calibrate_flight(
     out_dir: str | Path,
-    flights: int = 6,
+    flights: int = 8,
     *,
     logs: Sequence[str | Path] | None = None,
     workers: int | None = None,
@@ -215,7 +211,7 @@ def add_flight_parser(which: argparse._SubParsersAction) -> None:
     """Register ``flapnav calibrate flight --out DIR [--flights N | --logs FILE ...]``."""
     q = which.add_parser("flight", help="in-flight current model, from free flights")
     q.add_argument("--out", type=Path, required=True)
-    q.add_argument("--flights", type=positive(int), default=6, help="sorties to fly (default 6)")
+    q.add_argument("--flights", type=positive(int), default=8, help="sorties to fly (default 8)")
     q.add_argument(
         "--logs", type=Path, nargs="+", help="recorded free flights to fit instead of flying"
     )

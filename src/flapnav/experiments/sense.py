@@ -50,8 +50,8 @@ def replay(
         ground, bounds, reference=reference, flight_model=flight_model, record=True
     )
     update = perception.update
-    for t, vl, vr, il, ir, known, *gyro in recording.rows():
-        update(t, vl, vr, il, ir, known, gyro)
+    for row in recording.rows():
+        update(*row)
     return perception
 
 

@@ -248,6 +248,7 @@ class StrikeDetector:
         model: FlightModel | None = None,
         window_wingbeats: int = 40,
         confirm_wingbeats: int = 2,
+        min_span_wingbeats: int = 2,
         clear_wingbeats: int = 6,
         baseline_wingbeats: float = 100.0,
         baseline_limit: float = 0.15,
@@ -261,6 +262,7 @@ class StrikeDetector:
         self._previous: WingbeatStats | None = None
         self.reference = FreeReference(self.bounds, baseline_wingbeats, baseline_limit, model)
         self._confirm = confirm_wingbeats
+        self._span = min_span_wingbeats
         self._clear = clear_wingbeats
         self._freeze = freeze_rise
         # the last window_wingbeats wingbeats fed: per wingbeat, the pairs struck in it
@@ -323,7 +325,7 @@ class StrikeDetector:
         """An event once ``confirm_wingbeats`` wingbeats of the window held a hit, of any
         wing and sweep (see the module docstring)."""
         hits = [h for h in self._hits if h is not None]
-        if len(hits) < self._confirm:
+        if len(hits) < self._confirm or hits[-1].index - hits[0].index < self._span:
             return []
         counts = {pair: sum(pair in h.pairs for h in hits) for pair in PAIRS}
         # the sweep struck most often (the later hit's on a tie), the wings struck in it

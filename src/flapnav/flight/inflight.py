@@ -8,11 +8,12 @@ wing's forward sweep through the air and slows its backward sweep, and the other
 the other way round: in free flight a yaw rate of 1 rad/s moves the half-stroke rises ρ by
 about 1 (the mirrored pattern that, unexplained, looked like a touch of one wing). The
 model predicts each (wing, half-stroke)'s ρ as a linear function of ``FEATURES``: the
-wingbeat's mean body rates (gyro) and the wingbeat's before, and the drive's differential,
-bias and bias step; the strike detector subtracts the prediction before it judges a
-wingbeat (:class:`~flapnav.flight.collision.FreeReference`). Where a wingbeat has no gyro
-rates the rate terms are left out (taken as 0), so a recording without IMU columns is
-judged with the drive terms alone.
+wingbeat's mean body rates (gyro) and the wingbeat's before, and the drive's differential
+and bias step (the bias itself the ground calibration's bias response already takes out,
+:class:`~flapnav.flight.calibration.BiasResponse`); the strike detector subtracts the
+prediction before it judges a wingbeat (:class:`~flapnav.flight.collision.FreeReference`).
+Where a wingbeat has no gyro rates the rate terms are left out (taken as 0), so a recording
+without IMU columns is judged with the drive terms alone.
 
 The coefficients are fitted by least squares over the wingbeats of free flights that look
 free (:func:`fit_flight_model`; ``flapnav calibrate flight`` flies the sorties or reads
@@ -45,7 +46,6 @@ FEATURES = (
     "previous_pitch_rate_rad_s",
     "previous_yaw_rate_rad_s",
     "differential_v",
-    "bias_v",
     "bias_step_v",
 )
 RATE_FEATURES = 6  # the first six are gyro rates
@@ -62,12 +62,7 @@ def features(
     rates, :meth:`~flapnav.flight.body.BodyRates.wingbeat_rates`; zeros where None)."""
     body = (0.0,) * RATE_FEATURES if rates is None else (*rates[0], *rates[1])
     step = 0.0 if previous is None else stats.left.bias_v - previous.left.bias_v
-    return (
-        *(float(r) for r in body),
-        stats.left.amplitude_v - stats.right.amplitude_v,
-        stats.left.bias_v,
-        step,
-    )
+    return (*(float(r) for r in body), stats.left.amplitude_v - stats.right.amplitude_v, step)
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@
 ``Perception.update(t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a)``
 (or ``update_frame(frame)``) takes one sample and returns the events it confirmed: the same
 object runs online in flight and offline on a recording (``flapnav sense``). Where samples
-carry the gyro's body rates (``gyro_rad_s``), the strike detector judges each wingbeat
+carry the gyro's body rates (``gyro_*_rad_s``), the strike detector judges each wingbeat
 against free currents moved by the body's rotation and the drive (the in-flight model,
 :mod:`flapnav.flight.inflight`), and each collision event carries the body's recoil
 (:class:`~flapnav.flight.body.BodyRates`); without them, by the drive alone. With
@@ -121,12 +121,14 @@ class Perception:
         current_left_a: float,
         current_right_a: float,
         reference_clearance_chords: float = math.nan,
-        gyro_rad_s: tuple[float, float, float] | None = None,
+        gyro_x_rad_s: float = math.nan,
+        gyro_y_rad_s: float = math.nan,
+        gyro_z_rad_s: float = math.nan,
     ) -> list[Event]:
         self.sensed = False
         released: list[Event] = []
-        if gyro_rad_s is not None and not math.isnan(gyro_rad_s[0]):
-            self.body.add(t_s, *gyro_rad_s)
+        if not math.isnan(gyro_x_rad_s):
+            self.body.add(t_s, gyro_x_rad_s, gyro_y_rad_s, gyro_z_rad_s)
             self._gyro = True
         if self._pending:
             released = self._release(t_s)
@@ -160,7 +162,7 @@ class Perception:
             frame.current_left_a,
             frame.current_right_a,
             reference_clearance_chords,
-            None if gyro is None else (float(gyro[0]), float(gyro[1]), float(gyro[2])),
+            *((math.nan,) * 3 if gyro is None else (float(g) for g in gyro)),
         )
 
     def calibrated(self, stats: WingbeatStats) -> bool:
