@@ -144,7 +144,7 @@ def calibrate_flight(
         )
         source = (
             f"flapnav calibrate flight --flights {flights} --seed {base_seed} "
-            f"(flapnav {__version__}; simulated open-floor sorties with 1 m/s gusts)"
+            f"(flapnav {__version__}; simulated still-air sorties over a ramp or steps)"
         )
     tables = [wingbeat_table(p, ground, bounds) for p in paths]
     values = np.vstack([v for v, _ in tables])
