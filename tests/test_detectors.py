@@ -316,11 +316,11 @@ def test_wingbeats_with_a_changing_drive_are_not_judged() -> None:
     assert not detector.steady_drive(apart)
     events += detector.update(apart)
     assert not events
-    # steady again: the struck wingbeats count from here, two of them confirm
+    # steady again: the struck wingbeats count from here; two, two wingbeats apart, confirm
     detector.update(_stats(5, dict(free)))
     detector.update(_stats(6, free))
-    events = [e for k in range(7, 10) for e in detector.update(_stats(k, struck))]
-    assert [(e.direction, e.wingbeat) for e in events] == [(Direction.FRONT, 8)]
+    events = [e for k in range(7, 11) for e in detector.update(_stats(k, struck))]
+    assert [(e.direction, e.wingbeat) for e in events] == [(Direction.FRONT, 9)]
 
 
 def test_hits_of_different_wings_and_sweeps_confirm_together() -> None:

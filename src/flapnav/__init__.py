@@ -14,6 +14,7 @@ __version__ = _version("flapnav")
 
 # the Python API's functions (flapnav.api), one per command
 API_FUNCTIONS = (
+    "calibrate_flight",
     "calibrate_ground",
     "calibrate_wall",
     "fly",

@@ -11,6 +11,7 @@ CLI                           API                                             re
 ``flapnav stand``             :func:`stand`                                   ``StandResult``
 ``flapnav calibrate ground``  :func:`calibrate_ground`                        ``GroundSweep``
 ``flapnav calibrate wall``    :func:`calibrate_wall`                          ``WallCalibration``
+``flapnav calibrate flight``  :func:`calibrate_flight`                        ``FlightModelFit``
 ``flapnav sweep``             :func:`sweep`                                   ``SweepResult``
 ``flapnav sense``             :func:`sense`                                   ``SenseResult``
 ``flapnav strikes``           :func:`strikes`                                 ``StrikeBattery``
@@ -29,6 +30,7 @@ from flapnav import API_FUNCTIONS
 if TYPE_CHECKING:
     from flapnav.experiments.calibration import GroundSweep, WallCalibration
     from flapnav.experiments.flight import FlightResult
+    from flapnav.experiments.inflight import FlightModelFit
     from flapnav.experiments.sense import SenseResult
     from flapnav.experiments.strikes import StrikeBattery
     from flapnav.experiments.sweep import SweepResult
@@ -149,6 +151,22 @@ def calibrate_wall(
     from flapnav.experiments.calibration import calibrate_wall as run
 
     return run(out_dir, workers, seed, params=_params(params), **options)
+
+
+def calibrate_flight(
+    out_dir: str | Path,
+    flights: int = 8,
+    *,
+    logs: list[str | Path] | None = None,
+    workers: int | None = None,
+    seed: int = 0,
+    progress: bool = True,
+) -> FlightModelFit:
+    """``flapnav calibrate flight``: fly ``flights`` still-air sorties (or read ``logs``) and
+    fit the in-flight current model."""
+    from flapnav.experiments.inflight import calibrate_flight as run
+
+    return run(out_dir, flights, logs=logs, workers=workers, base_seed=seed, progress=progress)
 
 
 def sweep(

@@ -175,7 +175,7 @@ def flight_model_figure(
     bars.set_xticks(x, names, rotation=20)
     bars.set_ylabel("rms rise ρ in free flight")
     bars.set_title(f"{model.wingbeats} free wingbeats")
-    bars.legend()
+    bars.legend(loc="lower center")
     free = np.all(np.abs(rises) < 1.5, axis=1)
     for k, (pair, name) in enumerate(zip(PAIRS, names, strict=True)):
         predicted = values[free] @ np.array(model.coefficients[pair])
