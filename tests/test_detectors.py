@@ -288,7 +288,7 @@ def test_collision_events_carry_the_recoil_once_the_gyro_covers_it() -> None:
     assert released.recoil_rad_s is None and released.yaw_recoil_rad_s is None
 
 
-def test_wingbeats_with_a_changing_drive_are_not_judged() -> None:
+def test_touches_while_the_drive_changes_sharply_are_judged_and_the_step_modelled() -> None:
     bounds = WallBounds.default()
     free = _free(bounds)
     struck = dict(free)
@@ -296,31 +296,46 @@ def test_wingbeats_with_a_changing_drive_are_not_judged() -> None:
         struck[wing, HalfStroke.BACKWARD] = 1.3 * bounds.bound_a(wing, HalfStroke.BACKWARD, 12.0)
         fwd = bounds.bound_a(wing, HalfStroke.FORWARD, 12.0) - free[wing, HalfStroke.FORWARD]
         struck[wing, HalfStroke.FORWARD] = free[wing, HalfStroke.FORWARD] + 0.6 * fwd
+
+    def answering(k: int, halves, bias_v: float, apart_v: float = 0.3) -> WingbeatStats:
+        """The controller answering: the bias jumps, the wings' amplitudes part."""
+        stats = _stats(k, halves)
+        return dataclasses.replace(
+            stats,
+            left=dataclasses.replace(stats.left, amplitude_v=12.0 + apart_v / 2, bias_v=bias_v),
+            right=dataclasses.replace(stats.right, amplitude_v=12.0 - apart_v / 2, bias_v=bias_v),
+        )
+
     detector = StrikeDetector(bounds, model=FlightModel.none())
-    for k in range(3):
+    for k in range(150):
         detector.update(_stats(k, free))
-    # the controller reacting: the bias jumps by 1.5 V, then the wings' amplitudes differ
-    jumped = dataclasses.replace(
-        _stats(3, struck),
-        left=dataclasses.replace(_stats(3, struck).left, bias_v=1.5),
-        right=dataclasses.replace(_stats(3, struck).right, bias_v=1.5),
-    )
-    assert not detector.steady_drive(jumped)
-    events = detector.update(jumped)
-    apart = _stats(4, struck)
-    apart = dataclasses.replace(
-        apart,
-        left=dataclasses.replace(apart.left, amplitude_v=13.0, bias_v=1.5),
-        right=dataclasses.replace(apart.right, bias_v=1.5),
-    )
-    assert not detector.steady_drive(apart)
-    events += detector.update(apart)
-    assert not events
-    # steady again: the struck wingbeats count from here; two, two wingbeats apart, confirm
-    detector.update(_stats(5, dict(free)))
-    detector.update(_stats(6, free))
-    events = [e for k in range(7, 11) for e in detector.update(_stats(k, struck))]
-    assert [(e.direction, e.wingbeat) for e in events] == [(Direction.FRONT, 9)]
+    events = [
+        e for k, b in ((150, 1.5), (152, -0.5)) for e in detector.update(answering(k, struck, b))
+    ]
+    assert [(e.direction, e.wingbeat) for e in events] == [(Direction.FRONT, 152)]
+    assert detector.last_features[FEATURES.index("bias_step_v")] == pytest.approx(-2.0)
+    assert detector.last_features[FEATURES.index("differential_v")] == pytest.approx(0.3)
+    # a bias step that raises the backward half-strokes looks like a strike of both wings;
+    # a model that knows what the step does takes it out
+    k = FEATURES.index("bias_step_v")
+    coef = {p: tuple(0.0 for _ in FEATURES) for p in FlightModel.none().coefficients}
+    raised = dict(free)
+    for wing in Wing:
+        values = [0.0] * len(FEATURES)
+        values[k] = -0.65  # ρ per V: a −2 V step raises the backward half-strokes by 1.3
+        coef[wing, HalfStroke.BACKWARD] = tuple(values)
+        margin = bounds.half(wing, HalfStroke.BACKWARD).margin_a(12.0, bounds.bound_fraction)
+        raised[wing, HalfStroke.BACKWARD] = free[wing, HalfStroke.BACKWARD] + 1.3 * margin
+    steps = ((free, 1.5), (raised, -0.5), (free, 1.5), (raised, -0.5))
+    stepping = [answering(k, h, b, 0.0) for k, (h, b) in enumerate(steps, 150)]
+    for model, expected in (
+        (FlightModel.none(), 1),
+        (dataclasses.replace(FlightModel.none(), coefficients=coef), 0),
+    ):
+        detector = StrikeDetector(bounds, model=model)
+        for j in range(150):
+            detector.update(_stats(j, free))
+        assert len([e for st in stepping for e in detector.update(st)]) == expected
 
 
 def test_hits_of_different_wings_and_sweeps_confirm_together() -> None:

@@ -40,14 +40,15 @@ never below 0), but a gust from the side that loads one wing unloads the other (
 ``LOPSIDED`` · L (the mirrored pattern of a one-wing recoil; pitch inputs load both wings the
 same way), the loaded half at L and lopsided is enough (:func:`struck_in_flight`).
 
-Wingbeats in which the drive itself changes a lot are not judged (no hit, no learning): the
-two wings' amplitudes more than ``max_differential_v`` apart or the bias moved by more than
-``max_bias_step_v`` since the last wingbeat. The model takes out what a steady flight's
-drive does; the controller's sharpest answers (to a touch, to the end of a gust, to the
-position fix after a motion-capture dropout) it does not, and those wingbeats would raise
-events long after a touch, or with no touch at all (replayed over 50 open-floor flights
-and a 10-minute hover with 40 gusts: with the bounds at 0.25 and 0.45 V, 4 of 60 battery
-flights never confirmed; with none, 8 false events; at 0.8 and 1.2 V, 1).
+Every wingbeat is judged, also while the controller answers a touch or a gust with a sharp
+change of the drive: the in-flight model takes out what the drive's differential and bias
+step and the body's turning do to the currents. (Before the model, wingbeats with the
+wings' amplitudes more than 0.25 V apart or the bias moved by more than 0.45 V were left
+out, as those changes raised confirmations long after a touch and with the wrong wing;
+with the model, leaving them out only missed touches. Replayed over 120 battery flights:
+106 right with every wingbeat judged, 98 with the bounds at 0.8 and 1.2 V; 50 open-floor
+flights and a 10-minute hover in 40 gusts gave no false event either way, five gusty
+sorties over terrain five either way, where the detector before the model gave nine.)
 
 Which wing touched, in flight (:func:`balance`): the touching wingbeat's (ρ_backward −
 ρ_forward) of the left wing minus that of the right. Each event carries the balance of its
@@ -253,12 +254,8 @@ class StrikeDetector:
         baseline_wingbeats: float = 100.0,
         baseline_limit: float = 0.15,
         freeze_rise: float = 0.5,
-        max_differential_v: float = 0.8,
-        max_bias_step_v: float = 1.2,
     ) -> None:
         self.bounds = bounds or WallBounds.default()
-        self._max_differential = max_differential_v
-        self._max_bias_step = max_bias_step_v
         self._previous: WingbeatStats | None = None
         self.reference = FreeReference(self.bounds, baseline_wingbeats, baseline_limit, model)
         self._confirm = confirm_wingbeats
@@ -281,13 +278,6 @@ class StrikeDetector:
         the in-flight model, given the wingbeat's ``features``)."""
         return self.reference.rise(stats, values)
 
-    def steady_drive(self, stats: WingbeatStats) -> bool:
-        """Whether the drive changed little enough in this wingbeat to judge it."""
-        previous = self._previous
-        step = 0.0 if previous is None else abs(stats.left.bias_v - previous.left.bias_v)
-        differential = abs(stats.left.amplitude_v - stats.right.amplitude_v)
-        return differential <= self._max_differential and step <= self._max_bias_step
-
     def update(
         self, stats: WingbeatStats, rates: tuple[Sequence[float], Sequence[float]] | None = None
     ) -> list[CollisionEvent]:
@@ -297,13 +287,10 @@ class StrikeDetector:
         self.last_features = values
         rises = self.rises(stats, values)
         self.last_rises = rises
-        steady = self.steady_drive(stats)
         self._previous = stats
         struck: dict[tuple[Wing, HalfStroke], tuple[float, HalfStroke]] = {}
         calm_wings = []
         for wing in Wing:
-            if not steady:
-                continue
             fwd, bwd = rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD]
             if struck_in_flight(rises, wing):
                 self._quiet[wing] = 0
