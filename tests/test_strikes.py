@@ -12,7 +12,13 @@ import json
 import pytest
 
 from flapnav.cli import main
-from flapnav.experiments.strikes import DIRECTIONS, battery_world, first_touch
+from flapnav.experiments.strikes import (
+    DIRECTIONS,
+    battery_world,
+    first_touch,
+    fly_direction,
+    summarise,
+)
 from flapnav.world import surface_height_below
 
 
@@ -57,16 +63,28 @@ def test_strike_battery_one_flight_per_direction(tmp_path, capsys):
     assert all(r["struck"] == r["direction"] for r in rows)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["overall"]["flights"] == 6
-    # here 4 of 6 right (the raw reading 2); over 5 flights per direction 20 of 30 (raw 6).
-    # The bound leaves one flight of margin: a touch is chaotic, and another CPU's last bits
-    # may turn one flight
-    assert summary["overall"]["right"] >= 3
+    # here 6 of 6 right (the raw reading 2); over 5 flights per direction (seeds 0, 59, 71)
+    # 79 of 90. The bound leaves one flight of margin: a touch is chaotic, and another CPU's
+    # last bits may turn one flight
+    assert summary["overall"]["right"] >= 5
     assert summary["overall"]["right"] >= summary["overall"]["raw_right"]
     assert (out / "strike_battery.png").stat().st_size > 0
     assert "first strikes sensed from the right direction" in capsys.readouterr().out
 
 
-def test_strike_battery_bad_arguments_exit_2(tmp_path, capsys):
-    assert main(["strikes", "--seeds", "0", "--out", str(tmp_path / "x")]) == 2
-    assert "--seeds" in capsys.readouterr().err
+def test_a_payload_flies_the_battery_at_a_higher_drive(tmp_path):
+    row = fly_direction("front", 0, str(tmp_path), False, 4.0, seed=3)
+    assert row.payload_g == 4.0 and 10.5 < row.drive_v < 11.5  # nominal: about 9.5 V
+    assert (tmp_path / "front-4g-0" / "log.parquet").exists()
+    assert row.struck == "front"
+    assert summarise([row])["per_payload"]["4"]["drive_v"] == row.drive_v
+
+
+@pytest.mark.parametrize(
+    ("argv", "key"),
+    [(["--seeds", "0"], "--seeds"), (["--payload-g", "12"], "--payload-g")],
+)
+def test_strike_battery_bad_arguments_exit_2(tmp_path, capsys, argv, key):
+    assert main(["strikes", *argv, "--out", str(tmp_path / "x")]) == 2
+    assert key in capsys.readouterr().err
     assert not (tmp_path / "x").exists()

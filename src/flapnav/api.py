@@ -231,13 +231,21 @@ def strikes(
     workers: int | None = None,
     seed: int = 0,
     randomize: bool = False,
+    payloads_g: tuple[float, ...] = (0.0,),
     progress: bool = True,
 ) -> StrikeBattery:
-    """``flapnav strikes``: the free-flight strike battery (walls from six directions)."""
+    """``flapnav strikes``: the free-flight strike battery (walls from six directions), one
+    per payload (``--payload-g``)."""
     from flapnav.experiments.strikes import run_battery
 
     return run_battery(
-        out_dir, seeds, workers=workers, base_seed=seed, randomize=randomize, progress=progress
+        out_dir,
+        seeds,
+        workers=workers,
+        base_seed=seed,
+        randomize=randomize,
+        payloads_g=payloads_g,
+        progress=progress,
     )
 
 

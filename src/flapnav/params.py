@@ -19,7 +19,7 @@ A TOML file overrides any subset: its tables and keys mirror the dataclass field
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 Vec3 = tuple[float, float, float]
@@ -338,6 +338,20 @@ class RobotParams:
     contact: ContactParams = field(default_factory=ContactParams)
     terms: Terms = field(default_factory=Terms)
     sim: SimParams = field(default_factory=SimParams)
+
+
+def with_payload(params: RobotParams, payload_kg: float) -> RobotParams:
+    """The robot carrying ``payload_kg`` more in its torso (at the torso's centre of mass, its
+    inertia scaled with the mass): hover then needs more drive (nominal about 9.5 V; about
+    11 V with 4 g, 12.7 V with 8 g)."""
+    torso = params.body.torso
+    scale = (torso.mass_kg + payload_kg) / torso.mass_kg
+    heavier = replace(
+        torso,
+        mass_kg=torso.mass_kg + payload_kg,
+        inertia_kg_m2=tuple(v * scale for v in torso.inertia_kg_m2),
+    )
+    return replace(params, body=replace(params.body, torso=heavier))
 
 
 def rest_stroke_plane_height_m(params: RobotParams) -> float:

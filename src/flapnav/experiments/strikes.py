@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -41,7 +42,9 @@ from flapnav.argtypes import positive
 from flapnav.experiments.executor import Task, run_tasks
 from flapnav.experiments.flight import FlightOptions, fly
 from flapnav.flight.events import Direction
+from flapnav.flight.mission import Phase
 from flapnav.logs import read_log, write_json_atomic
+from flapnav.params import RobotParams, with_payload
 from flapnav.world import World, parse_world
 
 DIRECTIONS = tuple(d.value for d in Direction)
@@ -51,6 +54,7 @@ WALL_HEIGHT_M = 0.6096
 APPROACH_M = 0.15  # from the start to the wall's face
 TIME_LIMIT_S = 16.0
 BOTH_WINGS_S = 0.06  # the other wing touching this soon after the first: both wings
+MAX_PAYLOAD_G = 9.0  # with 12 g hover needs about 17 V
 
 
 def battery_world(direction: str) -> World:
@@ -87,6 +91,8 @@ time_limit_s = {TIME_LIMIT_S}
 class StrikeRow:
     direction: str  # the battery's direction (the wall's place)
     seed: int  # the flight's
+    payload_g: float  # carried in the torso
+    drive_v: float  # the median drive amplitude over the flight's route
     struck: str | None  # the first touch, from the truth in the log
     sensed: str | None  # the flight software's first obstacle (resolved)
     raw: str | None  # the perception's first collision event
@@ -113,21 +119,45 @@ def first_touch(log: dict[str, np.ndarray]) -> tuple[str | None, float | None]:
 
 
 def fly_direction(
-    direction: str, index: int, out_dir: str, randomize: bool, *, seed: int
+    direction: str,
+    index: int,
+    out_dir: str,
+    randomize: bool,
+    payload_g: float = 0.0,
+    *,
+    seed: int,
 ) -> StrikeRow:
-    """Flight ``index`` of a direction (a task: ``seed`` is the flight's)."""
-    folder = Path(out_dir) / f"{direction}-{index}"
+    """Flight ``index`` of a direction (a task: ``seed`` is the flight's), carrying
+    ``payload_g``."""
+    name = f"{direction}-{index}" if payload_g == 0.0 else f"{direction}-{payload_g:g}g-{index}"
+    folder = Path(out_dir) / name
     options = FlightOptions(seed=seed, sense=True, randomize=randomize, figures=False)
-    fly(battery_world(direction), folder, options)
-    columns = ["t_s", "contact_wing_left", "contact_wing_right", "stroke_left_rad"]
-    log = read_log(folder / "log.parquet", [*columns, "stroke_right_rad", "event_collision"])
+    fly(battery_world(direction), folder, options, with_payload(RobotParams(), 1e-3 * payload_g))
+    columns = ["t_s", "contact_wing_left", "contact_wing_right", "stroke_left_rad", "phase"]
+    log = read_log(
+        folder / "log.parquet",
+        [*columns, "stroke_right_rad", "event_collision", "cmd_amplitude_v"],
+    )
+    route = log["phase"] == float(Phase.ROUTE)
+    drive = float(np.median(log["cmd_amplitude_v"][route])) if route.any() else math.nan
     struck, touch_t = first_touch(log)
     obstacles = json.loads((folder / "map.json").read_text())["obstacles"]
     sensed = obstacles[0]["direction"] if obstacles else None
     sensed_t = obstacles[0]["t"] if obstacles else None
     codes = np.flatnonzero(log["event_collision"])
     raw = list(Direction)[int(log["event_collision"][codes[0]]) - 1].value if codes.size else None
-    return StrikeRow(direction, seed, struck, sensed, raw, sensed == direction, touch_t, sensed_t)
+    return StrikeRow(
+        direction,
+        seed,
+        payload_g,
+        drive,
+        struck,
+        sensed,
+        raw,
+        sensed == direction,
+        touch_t,
+        sensed_t,
+    )
 
 
 def summarise(rows: Sequence[StrikeRow]) -> dict:
@@ -145,10 +175,18 @@ def summarise(rows: Sequence[StrikeRow]) -> dict:
             "raw_right": sum(r.raw == r.direction for r in subset),
         }
 
+    payloads = sorted({r.payload_g for r in rows})
     return {
         "version": __version__,
         "overall": rates(rows),
         "per_direction": {d: rates([r for r in rows if r.direction == d]) for d in DIRECTIONS},
+        "per_payload": {
+            f"{g:g}": {
+                **rates([r for r in rows if r.payload_g == g]),
+                "drive_v": float(np.nanmedian([r.drive_v for r in rows if r.payload_g == g])),
+            }
+            for g in payloads
+        },
     }
 
 
@@ -166,13 +204,15 @@ def run_battery(
     workers: int | None = None,
     base_seed: int = 0,
     randomize: bool = False,
+    payloads_g: Sequence[float] = (0.0,),
     progress: bool = True,
 ) -> StrikeBattery:
-    """Fly ``seeds`` flights per direction; write the CSV, summary and figure."""
+    """Fly ``seeds`` flights per direction and payload; write the CSV, summary and figure."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     tasks = [
-        Task(fly_direction, (d, k, str(out_dir), randomize), label=f"{d} #{k}")
+        Task(fly_direction, (d, k, str(out_dir), randomize, g), label=f"{d} {g:g} g #{k}")
+        for g in payloads_g
         for d in DIRECTIONS
         for k in range(seeds)
     ]
@@ -219,14 +259,36 @@ def battery_figure(rows: Sequence[StrikeRow], path: Path) -> None:
 
 def _cmd_strikes(args: argparse.Namespace) -> int:
     battery = run_battery(
-        args.out, args.seeds, workers=args.workers, base_seed=args.seed, randomize=args.randomize
+        args.out,
+        args.seeds,
+        workers=args.workers,
+        base_seed=args.seed,
+        randomize=args.randomize,
+        payloads_g=args.payload_g,
     )
     overall = battery.summary["overall"]
     print(
         f"strike battery: {overall['right']}/{overall['flights']} first strikes sensed from the "
         f"right direction ({overall['sensed']} sensed at all); {args.out / 'summary.json'}"
     )
+    if len(args.payload_g) > 1:
+        for g, part in battery.summary["per_payload"].items():
+            print(
+                f"  {g} g payload (drive {part['drive_v']:.1f} V): {part['right']}/"
+                f"{part['flights']} right, {part['sensed']} sensed"
+            )
     return 0
+
+
+def _payload(text: str) -> float:
+    """A payload in grams: at least 0, at most 9 (more and hover nears the 18 V limit)."""
+    try:
+        grams = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0.0 <= grams <= MAX_PAYLOAD_G:
+        raise argparse.ArgumentTypeError(f"must lie in [0, {MAX_PAYLOAD_G:g}] g, not {text}")
+    return grams
 
 
 def add_strikes_parser(sub: argparse._SubParsersAction) -> None:
@@ -239,4 +301,11 @@ def add_strikes_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="base seed of the flights (default 0)")
     p.add_argument("--randomize", action="store_true", help="domain-randomised robots")
+    p.add_argument(
+        "--payload-g",
+        type=_payload,
+        nargs="+",
+        default=[0.0],
+        help="grams carried in the torso, one battery each (default 0; 4 g: about 11 V)",
+    )
     p.set_defaults(run=_cmd_strikes)

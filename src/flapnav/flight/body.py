@@ -8,13 +8,12 @@ the input of the in-flight current model, :mod:`flapnav.flight.inflight`), and, 
 strike, the body's recoil (:meth:`BodyRates.recoil`): the largest departure of the roll and
 the yaw rate from their level just before, over onsets sliding through a window.
 
-Flown into walls from six directions (``flapnav strikes``), a touch of one wing alone turns
-the body by 3.5-27 rad/s in yaw and 1.4-6 rad/s in roll within a wingbeat of its first
-counted wingbeat, where a touch of both wings mostly stays under 1.3 rad/s in roll. Which
-way the yaw goes says the wing, given the sweep: the largest departure is the wing's
-rebound, negative for the left wing struck in its forward sweep and for the right wing in
-its backward sweep, positive for the other two
-(:func:`~flapnav.flight.navigation.resolve_direction`).
+Flown into walls from six directions (``flapnav strikes``, 237 first strikes of 240
+flights), a touch of one wing alone rolls the body by a median 3.1 rad/s (95 % of them by
+1.4 or more) and turns it in yaw by a median 8.4 rad/s (95 % by 3.4 or more), where a touch
+of both wings gives a median 0.55 rad/s of roll (90 % under 1.5); but which way is a
+weaker cue, as the first swing and the wing's rebound go opposite ways
+(:func:`~flapnav.flight.navigation.resolve_direction` takes a vote).
 
 Without gyro samples (a recording without IMU columns) every method answers None.
 """

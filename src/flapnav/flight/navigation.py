@@ -67,13 +67,14 @@ def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
 
     The wing(s), where the gyro measured the recoil (:mod:`flapnav.flight.body`): a touch
     of one wing rolls the body by ``ONE_WING_ROLL_RAD_S`` or more and turns it in yaw by
-    ``ONE_WING_YAW_RAD_S`` or more (over 120 battery flights: 1.3-15 and 2.7-91 rad/s; a
-    head-on touch of both wings stays under 1.6 rad/s in roll, 9 in 10 under 1.1). Which
-    wing, three cues vote, each read in the sweep's sense s (+1 forward, −1 backward): the
-    left wing when s·yaw < 0, when s·roll < 0, and when the balance is positive (the touching
-    wingbeat's ρ_backward − ρ_forward of the left wing minus the right's, with the body's
-    rotation taken out by the in-flight model). Alone they were right for 86 %, 83 % and 80 %
-    of 76 one-wing touches; the majority for 95 %. Without a gyro the balance decides alone:
+    ``ONE_WING_YAW_RAD_S`` or more (95 % of 157 one-wing first strikes in battery flights;
+    14 % of 80 head-on ones, where one wing led, also do). Which wing, three cues vote, each
+    read in the sweep's sense s (+1 forward, −1 backward): the left wing when s·yaw < 0, when
+    s·roll < 0, and when the balance is positive (the touching wingbeat's ρ_backward −
+    ρ_forward of the left wing minus the right's, with the body's rotation taken out by the
+    in-flight model). Over 76 one-wing touches (the thresholds and the vote were chosen on
+    120 battery flights) alone they were right for 86 %, 83 % and 80 %; their majority for
+    95 %. Without a gyro the balance decides alone:
     one wing from ±``ONE_WING_BALANCE``. On a leg along body y, or with neither, the sensed
     direction stands."""
     along = float(travel[0])
