@@ -60,7 +60,10 @@ the stand's reading.
 
 Confirmation against false positives (the paper allows several strikes at a spot): hits
 (some wing struck) in ``confirm_wingbeats`` of the last ``window_wingbeats`` wingbeats,
-whichever the wing and sweep. In free flight a touch is one wingbeat long (the wall pushes
+whichever the wing and sweep, the first and the last at least ``min_span_wingbeats`` apart
+(a controller's sharp answer, such as to the position fix after a motion-capture dropout,
+can raise hits in two wingbeats in a row; a touch and the next come some 20 apart). In
+free flight a touch is one wingbeat long (the wall pushes
 the robot back, and the next touch comes some 20 wingbeats later as the controller brings
 it in again), so the window spans repeated touches rather than consecutive wingbeats; and
 the recoiling body spreads a touch's hits over both wings and both sweeps, so that counting
@@ -262,9 +265,7 @@ class StrikeDetector:
         self._span = min_span_wingbeats
         self._clear = clear_wingbeats
         self._freeze = freeze_rise
-        # the last window_wingbeats wingbeats fed: per wingbeat, the pairs struck in it
-        # (with their rises) and its (index, time, balance), or None without a hit
-        self._window = window_wingbeats
+        # the last window_wingbeats wingbeats fed: a Hit, or None without one
         self._hits: deque[Hit | None] = deque(maxlen=window_wingbeats)
         self._quiet = dict.fromkeys(Wing, 0)
         self._active = dict.fromkeys(Wing, False)
