@@ -335,7 +335,8 @@ def test_touches_while_the_drive_changes_sharply_are_judged_and_the_step_modelle
         detector = StrikeDetector(bounds, model=model)
         for j in range(150):
             detector.update(_stats(j, free))
-        assert len([e for st in stepping for e in detector.update(st)]) == expected
+        still = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))  # a gyro that sees no turning
+        assert len([e for st in stepping for e in detector.update(st, still)]) == expected
 
 
 def test_hits_of_different_wings_and_sweeps_confirm_together() -> None:

@@ -40,15 +40,18 @@ never below 0), but a gust from the side that loads one wing unloads the other (
 ``LOPSIDED`` · L (the mirrored pattern of a one-wing recoil; pitch inputs load both wings the
 same way), the loaded half at L and lopsided is enough (:func:`struck_in_flight`).
 
-Every wingbeat is judged, also while the controller answers a touch or a gust with a sharp
+Wingbeats are judged also while the controller answers a touch or a gust with a sharp
 change of the drive: the in-flight model takes out what the drive's differential and bias
-step and the body's turning do to the currents. (Before the model, wingbeats with the
-wings' amplitudes more than 0.25 V apart or the bias moved by more than 0.45 V were left
-out, as those changes raised confirmations long after a touch and with the wrong wing;
-with the model, leaving them out only missed touches. Replayed over 120 battery flights:
-106 right with every wingbeat judged, 98 with the bounds at 0.8 and 1.2 V; 50 open-floor
-flights and a 10-minute hover in 40 gusts gave no false event either way, five gusty
-sorties over terrain five either way, where the detector before the model gave nine.)
+step and the body's turning do to the currents. Only wingbeats with the wings' amplitudes
+more than ``max_differential_v`` apart are not judged (no hit): the stand's calibrations
+drive both wings alike, and on the free stand a steady 1 V apart (with a bias and a split)
+raised a false strike. (Before the model, wingbeats more than 0.25 V apart or with the bias
+moved by more than 0.45 V were left out, as those changes raised confirmations long after a
+touch and with the wrong wing; with the model, leaving them out only missed touches.
+Replayed over 120 battery flights: 106 right with every wingbeat judged, 101 with the 0.9 V
+bound, 98 with bounds of 0.8 and 1.2 V; 50 open-floor flights and a 10-minute hover in 40
+gusts gave no false event in any of these, five gusty sorties over terrain five, where the
+detector before the model gave nine.)
 
 Which wing touched, in flight (:func:`balance`): the touching wingbeat's (ρ_backward −
 ρ_forward) of the left wing minus that of the right. Each event carries the balance of its
@@ -257,8 +260,10 @@ class StrikeDetector:
         baseline_wingbeats: float = 100.0,
         baseline_limit: float = 0.15,
         freeze_rise: float = 0.5,
+        max_differential_v: float = 0.9,
     ) -> None:
         self.bounds = bounds or WallBounds.default()
+        self._max_differential = max_differential_v
         self._previous: WingbeatStats | None = None
         self.reference = FreeReference(self.bounds, baseline_wingbeats, baseline_limit, model)
         self._confirm = confirm_wingbeats
@@ -291,7 +296,10 @@ class StrikeDetector:
         self._previous = stats
         struck: dict[tuple[Wing, HalfStroke], tuple[float, HalfStroke]] = {}
         calm_wings = []
+        apart = abs(stats.left.amplitude_v - stats.right.amplitude_v) > self._max_differential
         for wing in Wing:
+            if apart:
+                continue
             fwd, bwd = rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD]
             if struck_in_flight(rises, wing):
                 self._quiet[wing] = 0
