@@ -12,8 +12,8 @@ wingbeat's mean body rates (gyro) and the wingbeat's before, and the drive's dif
 and bias step (the bias itself the ground calibration's bias response already takes out,
 :class:`~flapnav.flight.calibration.BiasResponse`); the strike detector subtracts the
 prediction before it judges a wingbeat (:class:`~flapnav.flight.collision.FreeReference`).
-The model is for a flying robot with a gyro: a wingbeat without gyro rates (a recording
-without IMU columns, the stand) is judged without it, as on the stand.
+Where a wingbeat has no gyro rates (a recording without IMU columns) the rate terms are
+left out (taken as 0), and the wingbeat is judged with the drive terms alone.
 
 The coefficients are fitted by least squares over the wingbeats of free flights that look
 free (:func:`fit_flight_model`; ``flapnav calibrate flight`` flies the sorties or reads
