@@ -342,8 +342,8 @@ class RobotParams:
 
 def with_payload(params: RobotParams, payload_kg: float) -> RobotParams:
     """The robot carrying ``payload_kg`` more in its torso (at the torso's centre of mass, its
-    inertia scaled with the mass): hover then needs more drive (nominal about 9.5 V; about
-    11 V with 4 g, 12.7 V with 8 g)."""
+    inertia scaled with the mass): hover then needs more drive (nominal about 9.2 V; about
+    11 V with 4 g, 12.7-13.7 V with 8 g)."""
     torso = params.body.torso
     scale = (torso.mass_kg + payload_kg) / torso.mass_kg
     heavier = replace(
