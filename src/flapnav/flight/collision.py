@@ -42,16 +42,19 @@ same way), the loaded half at L and lopsided is enough (:func:`struck_in_flight`
 
 Wingbeats are judged also while the controller answers a touch or a gust with a sharp
 change of the drive: the in-flight model takes out what the drive's differential and bias
-step and the body's turning do to the currents. Only wingbeats with the wings' amplitudes
-more than ``max_differential_v`` apart are not judged (no hit): the stand's calibrations
-drive both wings alike, and on the free stand a steady 1 V apart (with a bias and a split)
-raised a false strike. (Before the model, wingbeats more than 0.25 V apart or with the bias
+step and the body's turning do to the currents. Only a steady differential is left out: a
+wingbeat with the wings' amplitudes more than ``max_differential_v`` apart, as they were in
+the wingbeat before, is not judged (no hit). The stand's calibrations drive both wings
+alike, and on the free stand a steady 1 V apart (with a bias and a split) raised a false
+strike; in flight the controller's answers part the wings for a wingbeat or so, and the
+model covers them. (Before the model, wingbeats more than 0.25 V apart or with the bias
 moved by more than 0.45 V were left out, as those changes raised confirmations long after a
 touch and with the wrong wing; with the model, leaving them out only missed touches.
-Replayed over 120 battery flights: 106 right with every wingbeat judged, 101 with the 0.9 V
-bound, 98 with bounds of 0.8 and 1.2 V; 50 open-floor flights and a 10-minute hover in 40
-gusts gave no false event in any of these, five gusty sorties over terrain five, where the
-detector before the model gave nine.)
+Replayed over 120 battery flights: 106 right with every wingbeat judged and with this
+bound, 101 with the 0.9 V bound on any wingbeat, 98 with bounds of 0.8 V and of 1.2 V on
+the bias step; 50 open-floor flights and a 10-minute hover in 40 gusts gave no false event
+in any of these, five gusty sorties over terrain five, where the detector before the model
+gave nine.)
 
 Which wing touched, in flight (:func:`balance`): the touching wingbeat's (ρ_backward −
 ρ_forward) of the left wing minus that of the right. Each event carries the balance of its
@@ -264,6 +267,7 @@ class StrikeDetector:
     ) -> None:
         self.bounds = bounds or WallBounds.default()
         self._max_differential = max_differential_v
+        self._apart = False
         self._previous: WingbeatStats | None = None
         self.reference = FreeReference(self.bounds, baseline_wingbeats, baseline_limit, model)
         self._confirm = confirm_wingbeats
@@ -296,9 +300,12 @@ class StrikeDetector:
         self._previous = stats
         struck: dict[tuple[Wing, HalfStroke], tuple[float, HalfStroke]] = {}
         calm_wings = []
-        apart = abs(stats.left.amplitude_v - stats.right.amplitude_v) > self._max_differential
+        # a steady differential (this wingbeat and the one before) is not judged
+        was_apart = self._apart
+        self._apart = abs(stats.left.amplitude_v - stats.right.amplitude_v) > self._max_differential
+        steady_apart = self._apart and was_apart
         for wing in Wing:
-            if apart:
+            if steady_apart:
                 continue
             fwd, bwd = rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD]
             if struck_in_flight(rises, wing):
