@@ -64,7 +64,7 @@ def test_strike_battery_one_flight_per_direction(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["overall"]["flights"] == 6
     # here 6 of 6 right (the raw reading 2); over 5 flights per direction (seeds 0, 59, 71)
-    # 77 of 90. The bound leaves one flight of margin: a touch is chaotic, and another CPU's
+    # 79 of 90. The bound leaves one flight of margin: a touch is chaotic, and another CPU's
     # last bits may turn one flight
     assert summary["overall"]["right"] >= 5
     assert summary["overall"]["right"] >= summary["overall"]["raw_right"]
