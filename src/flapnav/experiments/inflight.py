@@ -39,7 +39,7 @@ from flapnav.experiments.executor import Task, run_tasks
 from flapnav.experiments.flight import FlightOptions, fly
 from flapnav.experiments.sense import replay
 from flapnav.flight.calibration import GroundCalibration, WallBounds
-from flapnav.flight.inflight import FEATURES, PAIRS, FlightModel, fit_flight_model
+from flapnav.flight.inflight import FEATURES, FREE_RISE, PAIRS, FlightModel, fit_flight_model
 from flapnav.recorded import read_recording
 from flapnav.world import World, parse_world
 
@@ -176,12 +176,12 @@ def flight_model_figure(
     bars.set_ylabel("rms rise ρ in free flight")
     bars.set_title(f"{model.wingbeats} free wingbeats")
     bars.legend(loc="lower center")
-    free = np.all(np.abs(rises) < 1.5, axis=1)
+    free = np.all(np.abs(rises) < FREE_RISE, axis=1)
     for k, (pair, name) in enumerate(zip(PAIRS, names, strict=True)):
         predicted = values[free] @ np.array(model.coefficients[pair])
         measured = rises[free, k] - rises[free, k].mean()
         scatter.plot(predicted, measured, ".", ms=2, alpha=0.4, label=name)
-    lim = 1.5
+    lim = FREE_RISE
     scatter.plot([-lim, lim], [-lim, lim], "k--", lw=0.8)
     scatter.set_xlim(-lim, lim)
     scatter.set_ylim(-lim, lim)

@@ -6,39 +6,39 @@ rates from the gyro, :meth:`~flapnav.flight.body.BodyRates.wingbeat_rates`, None
 one); :meth:`StrikeDetector.rises` gives one wingbeat's normalised rises (for figures and
 the gust detector).
 
-Per wing w and half-stroke h, at the wing's own drive amplitude V, the rise
-ρ = (i_h − free_h(V) − o) / (bound_h(V) − free_h(V)) − m_h measures the half-stroke mean
-current against the calibrated bounds (:class:`~flapnav.flight.calibration.WallBounds`): 0
-free, 1 at the bound. m_h is the in-flight model's prediction for the wingbeat
+Per wing w and half-stroke h, at the wing's own drive amplitude V, the rise ρ = (i_h −
+free_h(V) − o) / (bound_h(V) − free_h(V)) − m_h measures the half-stroke mean current
+against the calibrated bounds (:class:`~flapnav.flight.calibration.WallBounds`): 0 free, 1
+at the bound. m_h is the in-flight model's prediction for the wingbeat
 (:mod:`flapnav.flight.inflight`: what the body's rotation and the drive's differential and
-bias do to the free current in flight; 0 on the stand). o is a slow baseline offset per
-wing and half-stroke (the free current drifts with clearance, temperature, battery), an
-average of i_h − free_h(V) over
-``baseline_wingbeats``, frozen while anything looks like a strike and held within
-±``baseline_limit`` of the free current. A wing is struck in a wingbeat when one of its
-half-strokes rises above its bound (ρ ≥ 1); the half-stroke with the larger rise says which
-sweep met the wall, through the calibration's ``loaded_by``: on the simulated stand a wall
-met at the end of a sweep raises the current of the half-stroke that follows the impact
-most (the wing rebounds and the next sweep starts loaded), so it is measured, not assumed.
-A strike has a shape (:func:`strike_shaped`). On the stand it raises the struck wing's other
-half-stroke too, but less (+6.4 % against +2.6 % at 10 V, +13 % against +10 % in a deep
-strike at 13 V). In free flight the body recoils from the touch, and in the touching
-wingbeat the other half-stroke falls (flown into a wall, median ρ: loaded half +1.0, other
-−0.4). A change of ground clearance raises both halves alike (the reference follows the
-sensed clearance, :attr:`FreeReference.ground_ratio`, so leaving ground effect is no rise);
-a 1 m/s head or tail wind raises one half and lowers the other by about 0.3. So a wing counts
-as struck at level L (1 for a strike, less for "strike-like") only when its loaded
-half-stroke rises to L, exceeds the other's rise by ``LOPSIDED`` · L and the other is not
-below ``OTHER_RISE`` · L (in ρ, where the stand's strikes give 0.3-1 for the difference and
-0.8-2 for the other half, the noise about 0.04 on the stand and 0.15 in flight). For a
-strike, the other wing must not fall on both half-strokes (its larger rise at least
-``OTHER_WING_FLOOR``): a wing that touches leaves the other wing at rest on the stand and
-rocks it up in one half-stroke in flight (in the touching wingbeat of 150 wall touches,
-never below 0), but a gust from the side that loads one wing unloads the other (ρ −0.3 to
-−2 on both halves). A touch of one wing flown backward drops that wing's other half further
-(to −1.1 to −1.4): when the other wing is rocked up in its opposite half-stroke, lopsided by
-``LOPSIDED`` · L (the mirrored pattern of a one-wing recoil; pitch inputs load both wings the
-same way), the loaded half at L and lopsided is enough (:func:`struck_in_flight`).
+bias step do to the free current in flight; 0 for a body at rest and an even drive). o is a
+slow baseline offset per wing and half-stroke (the free current drifts with clearance,
+temperature, battery), an average of i_h − free_h(V) over ``baseline_wingbeats``, frozen
+while anything looks like a strike and held within ±``baseline_limit`` of the free current.
+A wing is struck in a wingbeat when one of its half-strokes rises above its bound (ρ ≥ 1);
+the half-stroke with the larger rise says which sweep met the wall, through the
+calibration's ``loaded_by``: on the simulated stand a wall met at the end of a sweep raises
+the current of the half-stroke that follows the impact most (the wing rebounds and the next
+sweep starts loaded), so it is measured, not assumed. A strike has a shape
+(:func:`strike_shaped`). On the stand it raises the struck wing's other half-stroke too, but
+less (+6.4 % against +2.6 % at 10 V, +13 % against +10 % in a deep strike at 13 V). In free
+flight the body recoils from the touch, and in the touching wingbeat the other half-stroke
+falls (flown into a wall, median ρ: loaded half +1.0, other −0.4). A change of ground
+clearance raises both halves alike (the reference follows the sensed clearance,
+:attr:`FreeReference.ground_ratio`, so leaving ground effect is no rise); a 1 m/s head or
+tail wind raises one half and lowers the other by about 0.3. So a wing counts as struck at
+level L (1 for a strike, less for "strike-like") only when its loaded half-stroke rises to
+L, exceeds the other's rise by ``LOPSIDED`` · L and the other is not below ``OTHER_RISE`` ·
+L (in ρ, where the stand's strikes give 0.3-1 for the difference and 0.8-2 for the other
+half, the noise about 0.04 on the stand and 0.15 in flight). For a strike, the other wing
+must not fall on both half-strokes (its larger rise at least ``OTHER_WING_FLOOR``): a wing
+that touches leaves the other wing at rest on the stand and rocks it up in one half-stroke
+in flight (in the touching wingbeat of 150 wall touches, never below 0), but a gust from the
+side that loads one wing unloads the other (ρ −0.3 to −2 on both halves). A touch of one
+wing flown backward drops that wing's other half further (to −1.1 to −1.4): when the other
+wing is rocked up in its opposite half-stroke, lopsided by ``LOPSIDED`` · L (the mirrored
+pattern of a one-wing recoil; pitch inputs load both wings the same way), the loaded half at
+L and lopsided is enough (:func:`struck_in_flight`).
 
 Wingbeats are judged also while the controller answers a touch or a gust with a sharp
 change of the drive: the in-flight model takes out what the drive's differential and bias
@@ -68,10 +68,10 @@ Confirmation against false positives (the paper allows several strikes at a spot
 (some wing struck) in ``confirm_wingbeats`` of the last ``window_wingbeats`` wingbeats,
 whichever the wing and sweep, the first and the last at least ``min_span_wingbeats`` apart
 (a controller's sharp answer, such as to the position fix after a motion-capture dropout,
-can raise hits in two wingbeats in a row; a touch and the next come some 20 apart). In
-free flight a touch is one wingbeat long (the wall pushes
-the robot back, and the next touch comes some 20 wingbeats later as the controller brings
-it in again), so the window spans repeated touches rather than consecutive wingbeats; and
+can raise hits in two wingbeats in a row). In free flight a touch is one wingbeat long (the
+wall pushes the robot back, and the next touch comes some 20 wingbeats later as the
+controller brings it in again), so the window spans repeated touches rather than
+consecutive wingbeats; and
 the recoiling body spreads a touch's hits over both wings and both sweeps, so that counting
 them per (wing, sweep), as on the stand, left one-wing touches flown backward unconfirmed
 (in 12 of 20 battery flights). The event's sweep is the one struck most often, its wings
