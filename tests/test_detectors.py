@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import math
 import os
 from pathlib import Path
 
@@ -250,42 +251,75 @@ def test_strikes_in_free_flight_gust_from_the_side_and_balance() -> None:
     assert abs(balance(_rises(0.3, 0.7, 0.2, 0.75))) < ONE_WING_BALANCE  # both wings
 
 
-def test_body_rates_and_recoil_from_the_gyro() -> None:
+def _touch_gyro(k: int) -> tuple[float, float, float, float]:
+    """Gyro sample k (1 kHz) of a flight touched at 1.0 s: a wingbeat-period ripple of the
+    yaw rate, then a step of +2 rad/s, a larger rebound swinging both ways and a roll of
+    -0.8 rad/s over the next 0.1 s; the same kind of step comes again at 1.2 s."""
+    t = k * 0.001
+    yaw = 0.2 + 0.5 * math.sin(2.0 * math.pi * 34.0 * t)
+    if 1.0 <= t < 1.01:
+        yaw += 2.0
+    elif 1.01 <= t < 1.07:
+        yaw += 8.0 * math.sin(2.0 * math.pi * 34.0 * (t - 1.01))
+    if 1.2 <= t < 1.25:
+        yaw -= 2.5
+    roll = 0.1 - (0.8 if 1.0 <= t < 1.1 else 0.0)
+    return t, roll, 0.5, yaw
+
+
+def test_body_rates_and_the_touch_from_the_gyro() -> None:
     body = BodyRates()
-    assert body.mean_rad_s(0.0, 1.0) is None and body.recoil(0.9, 1.0) is None  # no gyro
+    assert body.mean_rad_s(0.0, 1.0) is None and body.touch(0.9, 1.0) is None  # no gyro
     for k in range(1500):
-        t = k * 0.001
-        # a touch of one wing: the body rolls one way and yaws, then rebounds further
-        roll = 0.1 + (-2.0 if 0.99 <= t < 1.02 else 0.0)
-        yaw = 0.2 + (3.0 if 0.99 <= t < 1.0 else 0.0) + (-6.0 if 1.0 <= t < 1.01 else 0.0)
-        body.add(t, roll, 0.5, yaw)
-    assert body.mean_rad_s(0.5, 0.9) == pytest.approx((0.1, 0.5, 0.2))
-    now, before = body.wingbeat_rates(0.6, 0.7)
-    assert now == pytest.approx((0.1, 0.5, 0.2)) and before == pytest.approx(now)
-    roll, yaw = body.recoil(0.97, 1.0)
-    assert roll == pytest.approx(-2.0) and yaw < -5.9  # the larger swing, sign kept
-    assert body.recoil(1.45, 1.51) is None  # the samples do not reach that far
+        body.add(*_touch_gyro(k))
+    assert body.mean_rad_s(0.5, 0.9) == pytest.approx((0.1, 0.5, 0.2), abs=0.03)
+    now, before = body.wingbeat_rates(0.6, 0.6 + 1.0 / 34.0)  # over whole ripple periods
+    assert now == pytest.approx((0.1, 0.5, 0.2), abs=0.03)
+    assert before == pytest.approx(now, abs=0.03)
+    # the first step from the calm before, not the larger swings after it
+    touch = body.touch(0.5, 1.08)
+    assert touch.t_s == pytest.approx(1.0)
+    assert touch.yaw_step_rad_s == pytest.approx(2.0, abs=0.5)
+    assert touch.roll_turn_rad_s == pytest.approx(-0.8 * 0.1 / body.turn_s, abs=0.01)
+    # a window that starts after the first step meets the swings; one in the calm, no step
+    assert body.touch(1.15, 1.3).yaw_step_rad_s < -1.5
+    quiet = body.touch(0.3, 0.9)
+    assert quiet.t_s is None and quiet.yaw_step_rad_s == 0.0 and quiet.roll_turn_rad_s == 0.0
 
 
-def test_collision_events_carry_the_recoil_once_the_gyro_covers_it() -> None:
-    event = CollisionEvent(1.02, Direction.FRONT, 1.5, HalfStroke.BACKWARD, 30, 1.0, 2.5)
+def test_collision_events_carry_the_touch_once_the_gyro_covers_the_roll() -> None:
+    event = CollisionEvent(1.12, Direction.FRONT, 1.5, HalfStroke.BACKWARD, 30, 1.03, 2.5)
     perception = Perception()
     perception._pending = [(event, 1 / 34)]
-    for k in range(1020):
-        perception.body.add(k * 0.001, 0.1 - (2.0 if 0.99 <= k * 0.001 < 1.02 else 0.0), 0, 0)
+    for k in range(1120):
+        perception.body.add(*_touch_gyro(k))
     perception._gyro = True
-    assert perception._release(1.02) == []  # held: its recoil is not covered yet
-    for k in range(1020, 1040):
-        perception.body.add(k * 0.001, 0.1, 0.0, 0.0)
-    (released,) = perception._release(1.04)
-    assert released.recoil_rad_s == pytest.approx(-2.0)
-    assert event_json(released)["recoil_rad_s"] == pytest.approx(-2.0)
-    assert event_json(released)["yaw_recoil_rad_s"] == pytest.approx(0.0)
-    # without a gyro an event goes out at once, with no recoil
+    assert perception._release(1.12) == []  # held: the roll after it is not covered yet
+    for k in range(1120, 1160):
+        perception.body.add(*_touch_gyro(k))
+    (released,) = perception._release(1.16)
+    assert released.touch_t_s == pytest.approx(1.0)
+    entry = event_json(released)
+    assert entry["touch_t"] == pytest.approx(1.0)
+    assert entry["yaw_step_rad_s"] == pytest.approx(2.0, abs=0.5)
+    assert entry["roll_turn_rad_s"] < -0.4
+    # an event confirmed later in the same disturbance looks back to the same first step;
+    # one whose first counted wingbeat comes 0.9 s later finds the step at 1.2 s
+    fed = 1160
+    for impact, touch_t in ((1.25, 1.0), (2.05, 1.2)):
+        later = CollisionEvent(impact + 0.05, Direction.FRONT, 1.5, HalfStroke.BACKWARD, 40, impact)
+        perception._pending = [(later, 1 / 34)]
+        for k in range(fed, round(1000 * (impact + 0.12))):
+            perception.body.add(*_touch_gyro(k))
+        fed = round(1000 * (impact + 0.12))
+        (released,) = perception._release(impact + 0.12)
+        assert released.touch_t_s == pytest.approx(touch_t, abs=0.002)
+    # without a gyro an event goes out at once, with no touch
     perception = Perception()
     perception._pending = [(event, 1 / 34)]
-    (released,) = perception._release(1.02)
-    assert released.recoil_rad_s is None and released.yaw_recoil_rad_s is None
+    (released,) = perception._release(1.12)
+    assert released.touch_t_s is None and released.yaw_step_rad_s is None
+    assert released.roll_turn_rad_s is None
 
 
 def test_touches_while_the_drive_changes_sharply_are_judged_and_the_step_modelled() -> None:

@@ -131,28 +131,28 @@ def test_a_strike_in_flight_takes_its_sweep_from_the_travel_and_its_wing_from_th
     assert resolve_direction(strike(Direction.BACK_LEFT), forward) is Direction.BACK_LEFT
 
 
-def recoiled(direction, balance, roll, yaw):
-    return CollisionEvent(5.0, direction, 1.5, HalfStroke.FORWARD, 10, 4.9, balance, roll, yaw)
+def touched(direction, balance, step, roll):
+    return CollisionEvent(
+        5.0, direction, 1.5, HalfStroke.FORWARD, 10, 4.9, balance, 4.7, step, roll
+    )
 
 
 @pytest.mark.parametrize(
-    ("balance", "roll", "yaw", "travel", "expected"),
+    ("balance", "step", "roll", "travel", "expected"),
     [
-        (3.0, 0.4, 1.0, 1.0, Direction.FRONT),  # too little recoil: both wings, head-on
-        (3.0, -1.0, -9.0, 1.0, Direction.FRONT),  # a yaw, but hardly a roll
-        (3.0, -2.1, -8.0, 1.0, Direction.FRONT_LEFT),  # all three cues: the left wing
-        (-1.0, 2.5, 9.0, 1.0, Direction.FRONT_RIGHT),
-        (3.0, 2.0, -8.0, 1.0, Direction.FRONT_LEFT),  # two of three
-        (-3.0, 2.0, -8.0, 1.0, Direction.FRONT_RIGHT),
-        (2.0, 3.0, 7.0, -1.0, Direction.BACK_LEFT),  # flown backward: yaw and roll turn sign
-        (-2.0, -3.0, -7.0, -1.0, Direction.BACK_RIGHT),
-        (0.0, -0.5, 0.8, -1.0, Direction.BACK),
+        (3.0, 2.0, -0.3, 1.0, Direction.FRONT),  # too little roll: both wings, head-on
+        (3.0, 2.0, 0.9, 1.0, Direction.FRONT),  # a roll of the step's sign: both wings
+        (-3.0, 2.0, -0.9, 1.0, Direction.FRONT_LEFT),  # the step says the wing, not the balance
+        (3.0, -1.8, 0.5, 1.0, Direction.FRONT_RIGHT),
+        (0.0, -2.0, 0.7, -1.0, Direction.BACK_LEFT),  # flown backward: the step's sense turns
+        (0.0, 2.0, -0.7, -1.0, Direction.BACK_RIGHT),
+        (3.0, 0.0, 0.0, -1.0, Direction.BACK),  # the gyro saw no step
     ],
 )
-def test_the_gyro_recoil_says_one_wing_and_three_cues_vote_which(
-    balance, roll, yaw, travel, expected
+def test_the_touch_says_one_wing_by_its_roll_and_which_by_its_yaw_step(
+    balance, step, roll, travel, expected
 ):
-    event = recoiled(Direction.FRONT_LEFT, balance, roll, yaw)
+    event = touched(Direction.FRONT_LEFT, balance, step, roll)
     assert resolve_direction(event, np.array([travel, 0.0])) is expected
 
 

@@ -92,27 +92,44 @@ def test_sense_command(runs, tmp_path: Path, capsys) -> None:
     assert main(["sense", str(path), "--out", str(out), "--wall-bounds", str(bad)]) == 2
 
 
-def test_sense_on_a_sensing_flights_log_gives_the_flights_events(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("world", "seed"),
+    [
+        ("wall", 0),
+        # a strike battery flight whose first collision events go out between wingbeats
+        ("strike:front-right", 1728043986249025357),
+    ],
+)
+def test_sense_on_a_sensing_flights_log_gives_the_flights_events(
+    world: str, seed: int, tmp_path: Path
+) -> None:
     """The flight log carries the reference manoeuvre's known clearances, so the offline
-    pass references the same way and confirms the same events at the same samples."""
+    pass references the same way and confirms the same events at the same samples (a
+    collision event is logged when it goes out, once the gyro covers its touch: at most
+    ``touch_hold_s`` after it was confirmed)."""
     from flapnav.experiments.flight import FlightOptions, fly
+    from flapnav.experiments.strikes import battery_world
     from flapnav.flight.events import Direction
+    from flapnav.flight.perception import Perception
     from flapnav.logs import read_log
     from flapnav.world import load_world
 
-    fly(load_world("wall"), tmp_path / "run", FlightOptions(seed=0, sense=True, time_limit_s=20))
+    kind, _, side = world.partition(":")
+    scene = battery_world(side) if kind == "strike" else load_world(kind)
+    fly(scene, tmp_path / "run", FlightOptions(seed=seed, sense=True, time_limit_s=16))
     log = read_log(tmp_path / "run" / "log.parquet")
     directions = list(Direction)
     online = [
-        ("collision", round(float(t), 4), directions[int(k) - 1].value)
+        (round(float(t), 4), directions[int(k) - 1].value)
         for t, k in zip(log["t_s"], log["event_collision"], strict=True)
         if k > 0
-    ] + [("ground", round(float(t), 4), None) for t in log["t_s"][log["event_ground"] > 0]]
-    assert any(kind == "collision" for kind, _, _ in online)  # the wall was felt
-    result = sense(tmp_path / "run" / "log.parquet", tmp_path / "out")
-    offline = [
-        (e.kind.value, round(e.t_s, 4), e.direction.value if e.kind.value == "collision" else None)
-        for e in result.events
-        if e.kind.value in ("collision", "ground")
     ]
-    assert sorted(offline, key=lambda e: e[1]) == sorted(online, key=lambda e: e[1])
+    assert online  # the wall was felt
+    result = sense(tmp_path / "run" / "log.parquet", tmp_path / "out")
+    collisions = [e for e in result.events if e.kind.value == "collision"]
+    assert [d for _, d in online] == [e.direction.value for e in collisions]
+    hold = Perception().touch_hold_s
+    for (t_logged, _), event in zip(online, collisions, strict=True):
+        assert event.t_s - 1e-9 <= t_logged <= event.t_s + hold + 1e-3
+    ground = [round(e.t_s, 4) for e in result.events if e.kind.value == "ground"]
+    assert ground == [round(float(t), 4) for t in log["t_s"][log["event_ground"] > 0]]

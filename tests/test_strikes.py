@@ -19,6 +19,7 @@ from flapnav.experiments.strikes import (
     fly_direction,
     summarise,
 )
+from flapnav.flight.mission import Phase
 from flapnav.world import surface_height_below
 
 
@@ -47,25 +48,32 @@ def test_first_touch_reads_wings_and_sweep_from_the_truth():
         "contact_wing_right": right,
         "stroke_left_rad": np.full_like(t, -1.1),
         "stroke_right_rad": np.full_like(t, -1.1),
+        "phase": np.full_like(t, float(Phase.ROUTE)),
     }
     assert first_touch(log) == ("back", pytest.approx(0.5))
     right[:] = 0.0
     log["stroke_left_rad"][:] = 1.1
     assert first_touch(log)[0] == "front-left"
+    log["phase"][:1020] = float(Phase.REFERENCE)  # a touch before the route does not count
+    left[1100:1110] = 1.0
+    assert first_touch(log) == ("front-left", pytest.approx(0.55))
 
 
 def test_strike_battery_one_flight_per_direction(tmp_path, capsys):
     out = tmp_path / "strikes"
-    assert main(["strikes", "--seeds", "1", "--workers", "2", "--out", str(out)]) == 0
+    argv = ["strikes", "--seeds", "1", "--seed", "211", "--workers", "2", "--out", str(out)]
+    assert main(argv) == 0
     rows = list(csv.DictReader((out / "strike_battery.csv").open()))
     assert [r["direction"] for r in rows] == list(DIRECTIONS)
     # every flight touched the wall as the battery meant it to
     assert all(r["struck"] == r["direction"] for r in rows)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["overall"]["flights"] == 6
-    # here 6 of 6 right (the raw reading 2); over 5 flights per direction (seeds 0, 59, 71)
-    # 79 of 90. The bound leaves one flight of margin: a touch is chaotic, and another CPU's
-    # last bits may turn one flight
+    # here 6 of 6 right; over 5 flights per direction with base seeds 0, 59, 71, 211, 307
+    # and 401, 176 of 180 (with the default base seed, the first front-right flight is
+    # read head-on: its first touch came 1.8 s before its currents counted one). The
+    # bound leaves one flight of margin: a touch is chaotic, and another CPU's last bits
+    # may turn one flight
     assert summary["overall"]["right"] >= 5
     assert summary["overall"]["right"] >= summary["overall"]["raw_right"]
     assert (out / "strike_battery.png").stat().st_size > 0

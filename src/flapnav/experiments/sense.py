@@ -52,6 +52,7 @@ def replay(
     update = perception.update
     for row in recording.rows():
         update(*row)
+    perception.flush()
     return perception
 
 

@@ -15,9 +15,9 @@ The route starts 0.15 m before the wall's face and ends beyond it; each flight l
 wall). A flight is scored from its log's truth (scoring only): the first touch's wing(s)
 (both when the other wing touches within ``BOTH_WINGS_S``) and sweep (the touching wing's
 stroke angle: positive ahead); the robot's answer is its first obstacle in ``map.json``
-(what the flight software believed: the direction resolved by travel and balance,
-:func:`~flapnav.flight.navigation.resolve_direction`), and the perception's raw direction
-(its first collision event) is kept beside it.
+(what the flight software believed: the direction resolved by the travel and the touch the
+gyro saw, :func:`~flapnav.flight.navigation.resolve_direction`), and the perception's raw
+direction (its first collision event) is kept beside it.
 
 Writes ``DIR/strike_battery.csv`` (one row per flight), ``DIR/summary.json`` (rates overall
 and per direction), ``DIR/strike_battery.png`` (what was sensed against what was struck) and
@@ -105,10 +105,12 @@ COLUMNS = tuple(f.name for f in fields(StrikeRow))  # of strike_battery.csv
 
 
 def first_touch(log: dict[str, np.ndarray]) -> tuple[str | None, float | None]:
-    """The first wing touch's direction and time, from the truth columns of a flight log."""
+    """The first wing touch's direction and time on the route (the log's ``phase``: a robot
+    carrying a payload can brush the floor with a wing as it takes off), from the truth
+    columns of a flight log."""
     t = log["t_s"]
     left, right = log["contact_wing_left"] > 0.5, log["contact_wing_right"] > 0.5
-    touching = left | right
+    touching = (left | right) & (log["phase"] == float(Phase.ROUTE))
     if not touching.any():
         return None, None
     k = int(np.argmax(touching))

@@ -110,6 +110,7 @@ def run_stand_trial(
                 frame_to_row(frame, row)
                 rows.append(row)
         duration = plant.t_s
+    perception.flush()
     return TrialResult(
         trial,
         list(perception.events),

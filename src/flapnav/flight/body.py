@@ -4,16 +4,21 @@ A flying robot that touches a wall rotates: the touch itself, the wing's rebound
 controller's answer all turn the body, and each turn changes the air the wings meet and so
 the motor currents. :class:`BodyRates` keeps the recent gyro samples and gives, per wingbeat,
 the mean body rates over that wingbeat and the one before (:meth:`BodyRates.wingbeat_rates`,
-the input of the in-flight current model, :mod:`flapnav.flight.inflight`), and, around a
-strike, the body's recoil (:meth:`BodyRates.recoil`): the largest departure of the roll and
-the yaw rate from their level just before, over onsets sliding through a window.
+the input of the in-flight current model, :mod:`flapnav.flight.inflight`), and, before a
+strike, the touch that began it (:meth:`BodyRates.touch`).
 
-Flown into walls from six directions (``flapnav strikes``, 237 first strikes of 240
-flights), a touch of one wing alone rolls the body by a median 3.1 rad/s (95 % of them by
-1.4 or more) and turns it in yaw by a median 8.4 rad/s (95 % by 3.4 or more), where a touch
-of both wings gives a median 0.55 rad/s of roll (90 % under 1.5); but which way is a
-weaker cue, as the first swing and the wing's rebound go opposite ways
-(:func:`~flapnav.flight.navigation.resolve_direction` takes a vote).
+A wing that meets a wall in its sweep is pushed back: the body's yaw rate steps, within a
+millisecond or two, toward that wing's side (forward sweep, left wing: +z; the right wing or
+a backward sweep: the other way). That first step is the clean part of a touch. What
+follows swings both ways: the wing rebounds, the other wing's stroke turns the body back
+and the controller answers, and the swings are several times larger than the step (a
+median 8 rad/s of yaw against a step of about 2). A one-wing touch also rolls the body, on
+average over the next four wingbeats, with the sign opposite to the step's (the struck
+wing's side drops after a touch in a forward sweep and rises after one in a backward
+sweep); a wall met by both wings steps the yaw too (one wing leads) but rolls it little.
+The touch is the first step from calm flight: often the first touches are grazes whose
+currents stay below the strike bounds, and the first wingbeat that counts toward a strike
+comes a few wingbeats, or most of a second, later, when the body is already swinging.
 
 Without gyro samples (a recording without IMU columns) every method answers None.
 """
@@ -21,26 +26,43 @@ Without gyro samples (a recording without IMU columns) every method answers None
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
 
 Rates = tuple[float, float, float]  # roll, pitch, yaw rate (body x, y, z), rad/s
 
 
+@dataclass(frozen=True, slots=True)
+class Touch:
+    """The start of a touch as the gyro saw it (:meth:`BodyRates.touch`): ``t_s`` the first
+    yaw-rate step (None: no step in the window), ``yaw_step_rad_s`` its size, sign kept,
+    and ``roll_turn_rad_s`` the roll rate's mean departure over the following
+    ``turn_s`` (both 0 without a step)."""
+
+    t_s: float | None
+    yaw_step_rad_s: float
+    roll_turn_rad_s: float
+
+
 class BodyRates:
-    """Recent gyro samples (see the module docstring)."""
+    """Recent gyro samples (see the module docstring). A step is a yaw rate more than
+    ``step_rad_s`` from its mean over ``baseline_s``, which ends ``gap_s`` before it;
+    ``turn_s`` (about four wingbeats) is the span of the roll that follows."""
 
     def __init__(
         self,
-        history: int = 2000,
-        departure_s: float = 0.03,
-        baseline_s: float = 0.06,
-        step_s: float = 0.002,
+        history: int = 5000,
+        step_rad_s: float = 1.5,
+        baseline_s: float = 0.04,
+        gap_s: float = 0.0015,
+        turn_s: float = 0.116,
     ) -> None:
         self._samples: deque[tuple[float, float, float, float]] = deque(maxlen=history)
-        self.departure_s = departure_s
+        self.step_rad_s = step_rad_s
         self.baseline_s = baseline_s
-        self.step_s = step_s
+        self.gap_s = gap_s
+        self.turn_s = turn_s
 
     def add(self, t_s: float, roll_rad_s: float, pitch_rad_s: float, yaw_rad_s: float) -> None:
         self._samples.append((t_s, roll_rad_s, pitch_rad_s, yaw_rad_s))
@@ -70,34 +92,27 @@ class BodyRates:
             return None
         return now, before
 
-    def recoil(self, t_lo_s: float, t_hi_s: float) -> tuple[float, float] | None:
-        """(roll, yaw): each rate's largest departure, sign kept, over ``departure_s`` after
-        an onset τ from its mean over ``baseline_s`` before τ, for τ from ``t_lo_s`` to
-        ``t_hi_s`` in steps of ``step_s`` (the departures of the latest onsets as far as the
-        samples reach). None unless the samples cover the baseline and reach ``t_hi_s``."""
-        if not self._samples:
+    def touch(self, t_lo_s: float, t_hi_s: float) -> Touch | None:
+        """The first yaw-rate step with onset in [t_lo_s, t_hi_s) (from the first sample
+        with a full baseline behind it, where the samples begin later), its size and the
+        roll that followed it (over what the samples cover of ``turn_s``). None without
+        samples in the window."""
+        lead = self.gap_s + self.baseline_s
+        rows = [s for s in self._samples if t_lo_s - lead <= s[0] < t_hi_s + self.turn_s]
+        if not rows:
             return None
-        if self._samples[0][0] > t_lo_s - self.baseline_s:
-            return None
-        if self._samples[-1][0] < t_hi_s:
-            return None
-        data = np.array(
-            [
-                s
-                for s in self._samples
-                if t_lo_s - self.baseline_s <= s[0] < t_hi_s + self.departure_s
-            ]
-        )
-        t = data[:, 0]
-        best = [0.0, 0.0]
-        for tau in np.arange(t_lo_s, t_hi_s + 0.5 * self.step_s, self.step_s):
-            base = (t >= tau - self.baseline_s) & (t < tau)
-            after = (t >= tau) & (t < tau + self.departure_s)
-            if not base.any() or not after.any():
-                continue
-            for k, column in enumerate((1, 3)):
-                departure = data[after, column] - data[base, column].mean()
-                peak = float(departure[np.argmax(np.abs(departure))])
-                if abs(peak) > abs(best[k]):
-                    best[k] = peak
-        return best[0], best[1]
+        data = np.array(rows)
+        t, roll, yaw = data[:, 0], data[:, 1], data[:, 3]
+        begin = np.searchsorted(t, t - lead)
+        end = np.searchsorted(t, t - self.gap_s)
+        count = end - begin
+        sums = np.concatenate(([0.0], np.cumsum(yaw)))
+        baseline = (sums[end] - sums[begin]) / np.maximum(count, 1)
+        candidate = (t >= t_lo_s) & (t < t_hi_s) & (t - lead >= t[0]) & (count > 0)
+        steps = np.flatnonzero(candidate & (np.abs(yaw - baseline) > self.step_rad_s))
+        if steps.size == 0:
+            return Touch(None, 0.0, 0.0) if candidate.any() else None
+        k = int(steps[0])
+        before = roll[begin[k] : end[k]].mean()
+        after = (t >= t[k]) & (t < t[k] + self.turn_s)
+        return Touch(float(t[k]), float(yaw[k] - baseline[k]), float(roll[after].mean() - before))

@@ -58,11 +58,11 @@ gave nine.)
 
 Which wing touched, in flight (:func:`balance`): the touching wingbeat's (ρ_backward −
 ρ_forward) of the left wing minus that of the right. Each event carries the balance of its
-first counted wingbeat and, where a gyro measured it, the body's roll- and yaw-rate recoil
-around it (:class:`~flapnav.flight.body.BodyRates`, added by the perception); the flight
-software turns them into the wing(s), and the sweep it takes from its travel
-(:func:`~flapnav.flight.navigation.resolve_direction`). The event's own direction stays
-the stand's reading.
+first counted wingbeat and, where a gyro measured it, the touch that began the strike: the
+body's first yaw-rate step and the roll after it (:meth:`~flapnav.flight.body.BodyRates.
+touch`, added by the perception); the flight software turns them into the wing(s), and the
+sweep it takes from its travel (:func:`~flapnav.flight.navigation.resolve_direction`). The
+event's own direction stays the stand's reading.
 
 Confirmation against false positives (the paper allows several strikes at a spot): hits
 (some wing struck) in ``confirm_wingbeats`` of the last ``window_wingbeats`` wingbeats,

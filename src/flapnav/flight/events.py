@@ -85,9 +85,11 @@ class CollisionEvent:
     likeliest moment of contact (confirmation comes later, when the robot may have bounced
     away and the wingbeats after an impact load the half-strokes too); ``balance``: that
     wingbeat's :func:`~flapnav.flight.collision.balance`, which says the wing in free flight
-    (:func:`~flapnav.flight.navigation.resolve_direction`); ``recoil_rad_s`` and
-    ``yaw_recoil_rad_s``: the body's roll- and yaw-rate recoil around that wingbeat, where a
-    gyro measured it (:meth:`~flapnav.flight.body.BodyRates.recoil`)."""
+    (:func:`~flapnav.flight.navigation.resolve_direction`); where a gyro measured it, the
+    touch that began the strike (:meth:`~flapnav.flight.body.BodyRates.touch`):
+    ``touch_t_s`` its first yaw-rate step (None: no step), ``yaw_step_rad_s`` that step and
+    ``roll_turn_rad_s`` the roll that followed (both 0 without a step, None without a
+    gyro)."""
 
     t_s: float
     direction: Direction
@@ -96,8 +98,9 @@ class CollisionEvent:
     wingbeat: int
     impact_t_s: float | None = None
     balance: float | None = None
-    recoil_rad_s: float | None = None
-    yaw_recoil_rad_s: float | None = None
+    touch_t_s: float | None = None
+    yaw_step_rad_s: float | None = None
+    roll_turn_rad_s: float | None = None
 
     kind = EventKind.COLLISION
 
@@ -180,8 +183,9 @@ def event_json(event: Event) -> dict[str, Any]:
             strength=_round(event.strength, 3),
             impact_t=None if event.impact_t_s is None else _round(event.impact_t_s, 4),
             balance=_round(event.balance, 3),
-            recoil_rad_s=_round(event.recoil_rad_s, 3),
-            yaw_recoil_rad_s=_round(event.yaw_recoil_rad_s, 3),
+            touch_t=_round(event.touch_t_s, 4),
+            yaw_step_rad_s=_round(event.yaw_step_rad_s, 3),
+            roll_turn_rad_s=_round(event.roll_turn_rad_s, 3),
             wingbeat=event.wingbeat,
         )
     elif isinstance(event, GroundEvent):

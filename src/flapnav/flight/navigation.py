@@ -48,13 +48,12 @@ STRIKE_REACH_M: dict[Direction, tuple[float, float]] = {
 
 
 ONE_WING_BALANCE = 1.9  # |balance| from which a strike in flight was one wing's (no gyro)
-ONE_WING_ROLL_RAD_S = 1.4  # |roll-rate recoil| from which it was one wing's
-ONE_WING_YAW_RAD_S = 2.0  # and |yaw-rate recoil|
+ONE_WING_ROLL_RAD_S = 0.4  # |roll after the touch| from which it was one wing's
 
 
 def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
     """The direction of a strike in flight: the sweep from the route's travel, the wing(s)
-    from the body's recoil (or, without a gyro, from the strike's balance).
+    from the touch the gyro saw (or, without a gyro, from the strike's balance).
 
     On the stand a strike raises the struck wing's loaded half-stroke most, which tells the
     wing and the sweep. In flight the body recoils from the touch and rocks the other wing,
@@ -65,29 +64,24 @@ def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
     confirmed while it backs off (confirmation can come a second after the touch that
     started the retreat).
 
-    The wing(s), where the gyro measured the recoil (:mod:`flapnav.flight.body`): a touch
-    of one wing rolls the body by ``ONE_WING_ROLL_RAD_S`` or more and turns it in yaw by
-    ``ONE_WING_YAW_RAD_S`` or more (95 % of 157 one-wing first strikes in battery flights;
-    14 % of 80 head-on ones, where one wing led, also do). Which wing, three cues vote, each
-    read in the sweep's sense s (+1 forward, −1 backward): the left wing when s·yaw < 0, when
-    s·roll < 0, and when the balance is positive (the touching wingbeat's ρ_backward −
-    ρ_forward of the left wing minus the right's, with the body's rotation taken out by the
-    in-flight model). Over 76 one-wing touches (the thresholds and the vote were chosen on
-    120 battery flights) alone they were right for 86 %, 83 % and 80 %; their majority for
-    95 %. Without a gyro the balance decides alone:
-    one wing from ±``ONE_WING_BALANCE``. On a leg along body y, or with neither, the sensed
-    direction stands."""
+    The wing(s), where the gyro saw the touch begin (:meth:`~flapnav.flight.body.
+    BodyRates.touch`): the yaw rate's first step goes toward the struck wing's side in the
+    sweep's sense s (+1 forward, −1 backward), so the left wing when s · step > 0. One wing
+    alone when the roll over the next four wingbeats is at least ``ONE_WING_ROLL_RAD_S``
+    and of the sign opposite to the step's; both wings otherwise (a wall across the route
+    steps the yaw too, as one wing leads, but rolls the body little, or either way), and
+    when no step was seen. Without a gyro the balance decides alone: one wing from
+    ±``ONE_WING_BALANCE``. On a leg along body y, or with neither, the sensed direction
+    stands."""
     along = float(travel[0])
     if abs(along) < 0.3:
         return event.direction
     sweep = HalfStroke.FORWARD if along > 0 else HalfStroke.BACKWARD
     sense = 1.0 if sweep is HalfStroke.FORWARD else -1.0
-    yaw, roll, balance = event.yaw_recoil_rad_s, event.recoil_rad_s, event.balance
-    if yaw is not None and roll is not None:
-        if abs(roll) >= ONE_WING_ROLL_RAD_S and abs(yaw) >= ONE_WING_YAW_RAD_S:
-            votes = [sense * yaw < 0.0, sense * roll < 0.0]
-            votes.append(votes[0] if balance is None else balance > 0.0)
-            wings = frozenset((Wing.LEFT if sum(votes) >= 2 else Wing.RIGHT,))
+    step, roll, balance = event.yaw_step_rad_s, event.roll_turn_rad_s, event.balance
+    if step is not None and roll is not None:
+        if abs(roll) >= ONE_WING_ROLL_RAD_S and roll * step < 0.0:
+            wings = frozenset((Wing.LEFT if sense * step > 0.0 else Wing.RIGHT,))
         else:
             wings = frozenset(Wing)
     elif balance is None:
@@ -341,10 +335,9 @@ class WallAvoider:
         The sideways shift goes away from the struck side when one wing was struck; a
         strike of both wings (head-on) keeps going the way the robot already shifted, until
         the largest offset, then tries the other side. A one-wing strike that would turn an
-        ongoing shift back needs a second in a row: in free flight the struck wing is read
-        wrong about as often as right (the touch rocks the body, which loads the other
-        wing too), and going round an obstacle's edge the inner wing, the one that says
-        "keep going", is the one that touches."""
+        ongoing shift back needs a second in a row: going round an obstacle's edge the
+        inner wing, the one that says "keep going", is the one that touches, and a reading
+        of one wing can still be wrong (head-on touches where one wing led)."""
         direction = resolve_direction(event, travel)
         toward = direction_vector(direction)
         path = np.atleast_2d(np.asarray(path_m, dtype=float))

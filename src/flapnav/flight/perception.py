@@ -5,8 +5,10 @@
 object runs online in flight and offline on a recording (``flapnav sense``). Where samples
 carry the gyro's body rates (``gyro_*_rad_s``), the strike detector judges each wingbeat
 against free currents moved by the body's rotation and the drive (the in-flight model,
-:mod:`flapnav.flight.inflight`), and each collision event carries the body's recoil
-(:class:`~flapnav.flight.body.BodyRates`); without them, by the drive alone. With
+:mod:`flapnav.flight.inflight`), and each collision event carries the touch that began it
+as the gyro saw it (:meth:`~flapnav.flight.body.BodyRates.touch`: the first yaw-rate step
+from ``touch_lookback_s`` before its first counted wingbeat, or from the previous collision
+event if that is later, and the roll that followed); without them, by the drive alone. With
 ``record=True`` it also keeps every wingbeat's statistics, clearance estimate and strike
 rises (:attr:`history`) for figures. Each wingbeat's means are first corrected for the
 drive bias (the ground calibration's :class:`~flapnav.flight.calibration.BiasResponse`,
@@ -80,11 +82,11 @@ class Perception:
         range_margin_v: float = 0.25,
         max_split: float = 0.03,
         settle_wingbeats: int = 4,
-        recoil_lead_s: float = 0.015,
-        recoil_hold_s: float = 0.05,
+        touch_lookback_s: float = 0.9,
+        touch_hold_s: float = 0.1,
     ) -> None:
-        self.recoil_lead_s = recoil_lead_s
-        self.recoil_hold_s = recoil_hold_s
+        self.touch_lookback_s = touch_lookback_s
+        self.touch_hold_s = touch_hold_s
         self._pending: list[tuple[CollisionEvent, float]] = []
         self._gyro = False
         ground = ground or GroundCalibration.default()
@@ -231,27 +233,42 @@ class Perception:
         self.events += events
         return released + events
 
-    def _release(self, t_s: float) -> list[Event]:
-        """The collision events held back until the gyro covered their recoil (at most
-        ``recoil_hold_s``; at once without a gyro), annotated (:meth:`_recoiled`)."""
-        ready, waiting = [], []
-        for event, period in self._pending:
-            impact = event.t_s if event.impact_t_s is None else event.impact_t_s
-            covered = t_s >= impact + self.body.departure_s
-            late = t_s >= event.t_s + self.recoil_hold_s
-            (ready if covered or late or not self._gyro else waiting).append((event, period))
-        self._pending = waiting
-        released: list[Event] = [self._recoiled(e, period) for e, period in ready]
+    def flush(self) -> list[Event]:
+        """At the end of a recording: the collision events still held for the gyro, given
+        out with what it covered."""
+        released: list[Event] = [self._touched(e, period) for e, period in self._pending]
+        self._pending = []
         self.events += released
         return released
 
-    def _recoiled(self, event: CollisionEvent, period_s: float) -> CollisionEvent:
-        """The event with the body's roll and yaw recoil over its first counted wingbeat
-        (from ``recoil_lead_s`` before its start), where the gyro covers it."""
+    def _release(self, t_s: float) -> list[Event]:
+        """The collision events held back until the gyro covered the roll after their first
+        counted wingbeat (at most ``touch_hold_s``; at once without a gyro), annotated
+        (:meth:`_touched`)."""
+        ready, waiting = [], []
+        for event, period in self._pending:
+            impact = event.t_s if event.impact_t_s is None else event.impact_t_s
+            covered = t_s >= impact + self.body.turn_s
+            late = t_s >= event.t_s + self.touch_hold_s
+            (ready if covered or late or not self._gyro else waiting).append((event, period))
+        self._pending = waiting
+        released: list[Event] = [self._touched(e, period) for e, period in ready]
+        self.events += released
+        return released
+
+    def _touched(self, event: CollisionEvent, period_s: float) -> CollisionEvent:
+        """The event with the touch that began it, looked for from ``touch_lookback_s``
+        before its first counted wingbeat (not before the previous collision event) to that
+        wingbeat's end, where the gyro has samples there."""
         if event.impact_t_s is None:
             return event
-        start = event.impact_t_s - period_s - self.recoil_lead_s
-        recoil = self.body.recoil(start, event.impact_t_s)
-        if recoil is None:
+        start = event.impact_t_s - period_s - self.touch_lookback_s
+        touch = self.body.touch(start, event.impact_t_s)
+        if touch is None:
             return event
-        return replace(event, recoil_rad_s=recoil[0], yaw_recoil_rad_s=recoil[1])
+        return replace(
+            event,
+            touch_t_s=touch.t_s,
+            yaw_step_rad_s=touch.yaw_step_rad_s,
+            roll_turn_rad_s=touch.roll_turn_rad_s,
+        )

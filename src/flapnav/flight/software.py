@@ -137,15 +137,15 @@ class FlightSoftware:
             known = 0.0  # a height not known to a small fraction of a chord: not used
         self.row[_COL["reference_clearance_chords"]] = known
         events = self.perception.update_frame(frame, known)
-        if not self.perception.sensed:
-            return
-        estimate = self.perception.ground.estimate
-        # the detector keeps its last estimate through wingbeats it could not read (strike-
-        # like, out of range): only a fresh one is news for the terrain follower
-        fresh = estimate if estimate is not self._last_estimate else None
-        self._last_estimate = estimate
-        self.mission.on_wingbeat(fresh)
-        self._log_perception()
+        if self.perception.sensed:
+            estimate = self.perception.ground.estimate
+            # the detector keeps its last estimate through wingbeats it could not read
+            # (strike-like, out of range): only a fresh one is news for the terrain follower
+            fresh = estimate if estimate is not self._last_estimate else None
+            self._last_estimate = estimate
+            self.mission.on_wingbeat(fresh)
+            self._log_perception()
+        # collision events held for the gyro go out on any sample, not only a wingbeat's
         for event in events:
             self.events.append(event)
             if isinstance(event, CollisionEvent):
