@@ -46,26 +46,30 @@ class Touch:
 
 
 class BodyRates:
-    """Recent gyro samples (see the module docstring). A step is a yaw rate more than
-    ``step_rad_s`` from its mean over ``baseline_s``, which ends ``gap_s`` before it;
-    ``turn_s`` (about four wingbeats) is the span of the roll that follows."""
+    """The gyro samples of the last ``history_s`` (see the module docstring). A step is a yaw
+    rate more than ``step_rad_s`` from its mean over ``baseline_s``, which ends ``gap_s``
+    before it; ``turn_s`` (about four wingbeats) is the span of the roll that follows."""
 
     def __init__(
         self,
-        history: int = 5000,
+        history_s: float = 3.0,
         step_rad_s: float = 1.5,
         baseline_s: float = 0.04,
         gap_s: float = 0.0015,
         turn_s: float = 0.116,
     ) -> None:
-        self._samples: deque[tuple[float, float, float, float]] = deque(maxlen=history)
+        self._samples: deque[tuple[float, float, float, float]] = deque()
+        self.history_s = history_s
         self.step_rad_s = step_rad_s
         self.baseline_s = baseline_s
         self.gap_s = gap_s
         self.turn_s = turn_s
 
     def add(self, t_s: float, roll_rad_s: float, pitch_rad_s: float, yaw_rad_s: float) -> None:
-        self._samples.append((t_s, roll_rad_s, pitch_rad_s, yaw_rad_s))
+        samples = self._samples
+        samples.append((t_s, roll_rad_s, pitch_rad_s, yaw_rad_s))
+        while samples[0][0] < t_s - self.history_s:
+            samples.popleft()
 
     def mean_rad_s(self, t0_s: float, t1_s: float) -> Rates | None:
         """Mean body rates over [t0_s, t1_s) (None without samples there)."""

@@ -7,8 +7,9 @@ carry the gyro's body rates (``gyro_*_rad_s``), the strike detector judges each 
 against free currents moved by the body's rotation and the drive (the in-flight model,
 :mod:`flapnav.flight.inflight`), and each collision event carries the touch that began it
 as the gyro saw it (:meth:`~flapnav.flight.body.BodyRates.touch`: the first yaw-rate step
-from ``touch_lookback_s`` before its first counted wingbeat, or from the previous collision
-event if that is later, and the roll that followed); without them, by the drive alone. With
+from ``touch_lookback_s`` before its first counted wingbeat, and the roll that followed:
+an event is held until the gyro covers that roll, and :meth:`Perception.flush` gives out
+what is still held when a recording ends); without them, by the drive alone. With
 ``record=True`` it also keeps every wingbeat's statistics, clearance estimate and strike
 rises (:attr:`history`) for figures. Each wingbeat's means are first corrected for the
 drive bias (the ground calibration's :class:`~flapnav.flight.calibration.BiasResponse`,
