@@ -314,6 +314,10 @@ def test_collision_events_carry_the_touch_once_the_gyro_covers_the_roll() -> Non
         fed = round(1000 * (impact + 0.12))
         (released,) = perception._release(impact + 0.12)
         assert released.touch_t_s == pytest.approx(touch_t, abs=0.002)
+    # at the end of a recording a held event goes out with what the gyro covered
+    perception._pending = [(event, 1 / 34)]
+    (flushed,) = perception.flush()
+    assert flushed.touch_t_s == pytest.approx(1.0) and perception._pending == []
     # without a gyro an event goes out at once, with no touch
     perception = Perception()
     perception._pending = [(event, 1 / 34)]

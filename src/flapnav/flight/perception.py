@@ -237,10 +237,7 @@ class Perception:
     def flush(self) -> list[Event]:
         """At the end of a recording: the collision events still held for the gyro, given
         out with what it covered."""
-        released: list[Event] = [self._touched(e, period) for e, period in self._pending]
-        self._pending = []
-        self.events += released
-        return released
+        return self._release(math.inf)
 
     def _release(self, t_s: float) -> list[Event]:
         """The collision events held back until the gyro covered the roll after their first
