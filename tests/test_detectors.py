@@ -254,14 +254,15 @@ def test_strikes_in_free_flight_gust_from_the_side_and_balance() -> None:
 def _touch_gyro(k: int) -> tuple[float, float, float, float]:
     """Gyro sample k (1 kHz) of a flight touched at 1.0 s: a wingbeat-period ripple of the
     yaw rate, then a step of +2 rad/s, a larger rebound swinging both ways and a roll of
-    -0.8 rad/s over the next 0.1 s; the same kind of step comes again at 1.2 s."""
+    -0.8 rad/s over the next 0.1 s; a step of -2.5 rad/s at 1.3 s, in the same
+    disturbance, and a new touch's step of +2 rad/s at 2.0 s, after the body was calm."""
     t = k * 0.001
     yaw = 0.2 + 0.5 * math.sin(2.0 * math.pi * 34.0 * t)
-    if 1.0 <= t < 1.01:
+    if 1.0 <= t < 1.01 or 2.0 <= t < 2.05:
         yaw += 2.0
     elif 1.01 <= t < 1.07:
         yaw += 8.0 * math.sin(2.0 * math.pi * 34.0 * (t - 1.01))
-    if 1.2 <= t < 1.25:
+    if 1.3 <= t < 1.35:
         yaw -= 2.5
     roll = 0.1 - (0.8 if 1.0 <= t < 1.1 else 0.0)
     return t, roll, 0.5, yaw
@@ -270,7 +271,7 @@ def _touch_gyro(k: int) -> tuple[float, float, float, float]:
 def test_body_rates_and_the_touch_from_the_gyro() -> None:
     body = BodyRates()
     assert body.mean_rad_s(0.0, 1.0) is None and body.touch(0.9, 1.0) is None  # no gyro
-    for k in range(1500):
+    for k in range(2200):
         body.add(*_touch_gyro(k))
     assert body.mean_rad_s(0.5, 0.9) == pytest.approx((0.1, 0.5, 0.2), abs=0.03)
     now, before = body.wingbeat_rates(0.6, 0.6 + 1.0 / 34.0)  # over whole ripple periods
@@ -281,8 +282,11 @@ def test_body_rates_and_the_touch_from_the_gyro() -> None:
     assert touch.t_s == pytest.approx(1.0)
     assert touch.yaw_step_rad_s == pytest.approx(2.0, abs=0.5)
     assert touch.roll_turn_rad_s == pytest.approx(-0.8 * 0.1 / body.turn_s, abs=0.01)
-    # a window that starts after the first step meets the swings; one in the calm, no step
-    assert body.touch(1.15, 1.3).yaw_step_rad_s < -1.5
+    # a window that starts after the first steps finds the later one; the touch of a later
+    # disturbance is its own first step, after the calm; a window in the calm finds none
+    assert body.touch(1.15, 1.4).yaw_step_rad_s < -1.5
+    assert body.touch(0.5, 1.4).t_s == pytest.approx(1.0)
+    assert body.touch(0.5, 2.1).t_s == pytest.approx(2.0)
     quiet = body.touch(0.3, 0.9)
     assert quiet.t_s is None and quiet.yaw_step_rad_s == 0.0 and quiet.roll_turn_rad_s == 0.0
 
@@ -304,9 +308,9 @@ def test_collision_events_carry_the_touch_once_the_gyro_covers_the_roll() -> Non
     assert entry["yaw_step_rad_s"] == pytest.approx(2.0, abs=0.5)
     assert entry["roll_turn_rad_s"] < -0.4
     # an event confirmed later in the same disturbance looks back to the same first step;
-    # one whose first counted wingbeat comes 0.9 s later finds the step at 1.2 s
+    # one after the body was calm again, to its own
     fed = 1160
-    for impact, touch_t in ((1.25, 1.0), (2.05, 1.2)):
+    for impact, touch_t in ((1.35, 1.0), (2.05, 2.0)):
         later = CollisionEvent(impact + 0.05, Direction.FRONT, 1.5, HalfStroke.BACKWARD, 40, impact)
         perception._pending = [(later, 1 / 34)]
         for k in range(fed, round(1000 * (impact + 0.12))):

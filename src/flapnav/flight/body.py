@@ -18,7 +18,9 @@ wing's side drops after a touch in a forward sweep and rises after one in a back
 sweep); a wall met by both wings steps the yaw too (one wing leads) but rolls it little.
 The touch is the first step from calm flight: often the first touches are grazes whose
 currents stay below the strike bounds, and the first wingbeat that counts toward a strike
-comes a few wingbeats, or most of a second, later, when the body is already swinging.
+comes a few wingbeats, or a second or more, later, when the body is already swinging; and
+a robot that follows a wall touches it again and again, so the touch is the first step
+after the body was last calm.
 
 Without gyro samples (a recording without IMU columns) every method answers None.
 """
@@ -48,14 +50,16 @@ class Touch:
 class BodyRates:
     """The gyro samples of the last ``history_s`` (see the module docstring). A step is a yaw
     rate more than ``step_rad_s`` from its mean over ``baseline_s``, which ends ``gap_s``
-    before it; ``turn_s`` (about four wingbeats) is the span of the roll that follows."""
+    before it; steps with no more than ``calm_s`` between them are one disturbance;
+    ``turn_s`` (about four wingbeats) is the span of the roll that follows a touch."""
 
     def __init__(
         self,
-        history_s: float = 3.0,
+        history_s: float = 4.0,
         step_rad_s: float = 1.5,
         baseline_s: float = 0.04,
         gap_s: float = 0.0015,
+        calm_s: float = 0.5,
         turn_s: float = 0.116,
     ) -> None:
         self._samples: deque[tuple[float, float, float, float]] = deque()
@@ -63,6 +67,7 @@ class BodyRates:
         self.step_rad_s = step_rad_s
         self.baseline_s = baseline_s
         self.gap_s = gap_s
+        self.calm_s = calm_s
         self.turn_s = turn_s
 
     def add(self, t_s: float, roll_rad_s: float, pitch_rad_s: float, yaw_rad_s: float) -> None:
@@ -97,10 +102,11 @@ class BodyRates:
         return now, before
 
     def touch(self, t_lo_s: float, t_hi_s: float) -> Touch | None:
-        """The first yaw-rate step with onset in [t_lo_s, t_hi_s) (from the first sample
-        with a full baseline behind it, where the samples begin later), its size and the
-        roll that followed it (over what the samples cover of ``turn_s``). None without
-        samples in the window."""
+        """The touch that began the disturbance going on at ``t_hi_s``: the first yaw-rate
+        step with onset in [t_lo_s, t_hi_s) (from the first sample with a full baseline
+        behind it, where the samples begin later) after the last calm of ``calm_s`` or more
+        in that window, its size and the roll that followed it (over what the samples cover
+        of ``turn_s``). None without samples in the window."""
         lead = self.gap_s + self.baseline_s
         rows = [s for s in self._samples if t_lo_s - lead <= s[0] < t_hi_s + self.turn_s]
         if not rows:
@@ -114,6 +120,9 @@ class BodyRates:
         baseline = (sums[end] - sums[begin]) / np.maximum(count, 1)
         candidate = (t >= t_lo_s) & (t < t_hi_s) & (t - lead >= t[0]) & (count > 0)
         steps = np.flatnonzero(candidate & (np.abs(yaw - baseline) > self.step_rad_s))
+        calm = np.flatnonzero(np.diff(t[steps]) >= self.calm_s)
+        if calm.size:  # the body was calm in between: the last disturbance's first step
+            steps = steps[calm[-1] + 1 :]
         if steps.size == 0:
             return Touch(None, 0.0, 0.0) if candidate.any() else None
         k = int(steps[0])

@@ -83,7 +83,7 @@ class Perception:
         range_margin_v: float = 0.25,
         max_split: float = 0.03,
         settle_wingbeats: int = 4,
-        touch_lookback_s: float = 0.9,
+        touch_lookback_s: float = 2.0,
         touch_hold_s: float = 0.1,
     ) -> None:
         self.touch_lookback_s = touch_lookback_s
