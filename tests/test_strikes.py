@@ -61,19 +61,16 @@ def test_first_touch_reads_wings_and_sweep_from_the_truth():
 
 def test_strike_battery_one_flight_per_direction(tmp_path, capsys):
     out = tmp_path / "strikes"
-    argv = ["strikes", "--seeds", "1", "--seed", "211", "--workers", "2", "--out", str(out)]
-    assert main(argv) == 0
+    assert main(["strikes", "--seeds", "1", "--workers", "2", "--out", str(out)]) == 0
     rows = list(csv.DictReader((out / "strike_battery.csv").open()))
     assert [r["direction"] for r in rows] == list(DIRECTIONS)
     # every flight touched the wall as the battery meant it to
     assert all(r["struck"] == r["direction"] for r in rows)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["overall"]["flights"] == 6
-    # here 6 of 6 right; over 5 flights per direction with base seeds 0, 59, 71, 211, 307
-    # and 401, 176 of 180 (with the default base seed, the first front-right flight is
-    # read head-on: its first touch came 1.8 s before its currents counted one). The
-    # bound leaves one flight of margin: a touch is chaotic, and another CPU's last bits
-    # may turn one flight
+    # here 6 of 6 right; over 5 flights per direction with nine base seeds 264 of 270
+    # (README). The bound leaves one flight of margin: a touch is chaotic, and another
+    # CPU's last bits may turn one flight
     assert summary["overall"]["right"] >= 5
     assert summary["overall"]["right"] >= summary["overall"]["raw_right"]
     assert (out / "strike_battery.png").stat().st_size > 0
