@@ -256,8 +256,8 @@ class Perception:
 
     def _touched(self, event: CollisionEvent, period_s: float) -> CollisionEvent:
         """The event with the touch that began it, looked for from ``touch_lookback_s``
-        before its first counted wingbeat (not before the previous collision event) to that
-        wingbeat's end, where the gyro has samples there."""
+        before its first counted wingbeat to that wingbeat's end, where the gyro has samples
+        there."""
         if event.impact_t_s is None:
             return event
         start = event.impact_t_s - period_s - self.touch_lookback_s
