@@ -253,41 +253,44 @@ def test_strikes_in_free_flight_gust_from_the_side_and_balance() -> None:
 
 def _touch_gyro(k: int) -> tuple[float, float, float, float]:
     """Gyro sample k (1 kHz) of a flight touched at 1.0 s: a wingbeat-period ripple of the
-    yaw rate, then a step of +2 rad/s, a larger rebound swinging both ways and a roll of
-    -0.8 rad/s over the next 0.1 s; a step of -2.5 rad/s at 1.3 s, in the same
+    yaw rate, with a one-sample noise spike of 3 rad/s at 0.7 s, then a step of +2 rad/s,
+    a larger rebound swinging both ways, and a roll that departs +0.6 rad/s for 30 ms and
+    then -1.5 rad/s from 60 to 120 ms; a step of -2.5 rad/s at 1.3 s, in the same
     disturbance, and a new touch's step of +2 rad/s at 2.0 s, after the body was calm."""
     t = k * 0.001
-    yaw = 0.2 + 0.5 * math.sin(2.0 * math.pi * 34.0 * t)
+    yaw = 0.2 + 0.5 * math.sin(2.0 * math.pi * 34.0 * t) + (3.0 if k == 700 else 0.0)
     if 1.0 <= t < 1.01 or 2.0 <= t < 2.05:
         yaw += 2.0
     elif 1.01 <= t < 1.07:
         yaw += 8.0 * math.sin(2.0 * math.pi * 34.0 * (t - 1.01))
     if 1.3 <= t < 1.35:
         yaw -= 2.5
-    roll = 0.1 - (0.8 if 1.0 <= t < 1.1 else 0.0)
+    roll = 0.1 + (0.6 if 1.0 <= t < 1.03 else 0.0) - (1.5 if 1.06 <= t < 1.12 else 0.0)
     return t, roll, 0.5, yaw
 
 
 def test_body_rates_and_the_touch_from_the_gyro() -> None:
     body = BodyRates()
-    assert body.mean_rad_s(0.0, 1.0) is None and body.touch(0.9, 1.0) is None  # no gyro
+    assert body.mean_rad_s(0.0, 1.0) is None and body.touch(0.9, 1.0, 0.03) is None  # no gyro
     for k in range(2200):
         body.add(*_touch_gyro(k))
-    assert body.mean_rad_s(0.5, 0.9) == pytest.approx((0.1, 0.5, 0.2), abs=0.03)
+    assert body.mean_rad_s(0.5, 0.9) == pytest.approx((0.1, 0.5, 0.2075), abs=0.03)
     now, before = body.wingbeat_rates(0.6, 0.6 + 1.0 / 34.0)  # over whole ripple periods
     assert now == pytest.approx((0.1, 0.5, 0.2), abs=0.03)
     assert before == pytest.approx(now, abs=0.03)
-    # the first step from the calm before, not the larger swings after it
-    touch = body.touch(0.5, 1.08)
+    # the first step from the calm before, not the larger swings after it, nor the spike
+    touch = body.touch(0.5, 1.08, 1.0 / 34.0)
     assert touch.t_s == pytest.approx(1.0)
     assert touch.yaw_step_rad_s == pytest.approx(2.0, abs=0.5)
-    assert touch.roll_turn_rad_s == pytest.approx(-0.8 * 0.1 / body.turn_s, abs=0.01)
+    # the roll against the step's sign, over the two wingbeats where it is strongest (the
+    # third and fourth: -1.5 rad/s over 58 of their 59 ms); over all four it averages -0.6
+    assert touch.roll_turn_rad_s == pytest.approx(-1.5 * 0.0576 / 0.0588, abs=0.03)
     # a window that starts after the first steps finds the later one; the touch of a later
     # disturbance is its own first step, after the calm; a window in the calm finds none
-    assert body.touch(1.15, 1.4).yaw_step_rad_s < -1.5
-    assert body.touch(0.5, 1.4).t_s == pytest.approx(1.0)
-    assert body.touch(0.5, 2.1).t_s == pytest.approx(2.0)
-    quiet = body.touch(0.3, 0.9)
+    assert body.touch(1.15, 1.4, 1.0 / 34.0).yaw_step_rad_s < -1.5
+    assert body.touch(0.5, 1.4, 1.0 / 34.0).t_s == pytest.approx(1.0)
+    assert body.touch(0.5, 2.1, 1.0 / 34.0).t_s == pytest.approx(2.0)
+    quiet = body.touch(0.3, 0.9, 1.0 / 34.0)
     assert quiet.t_s is None and quiet.yaw_step_rad_s == 0.0 and quiet.roll_turn_rad_s == 0.0
 
 

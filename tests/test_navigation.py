@@ -140,12 +140,13 @@ def touched(direction, balance, step, roll):
 @pytest.mark.parametrize(
     ("balance", "step", "roll", "travel", "expected"),
     [
-        (3.0, 2.0, -0.3, 1.0, Direction.FRONT),  # too little roll: both wings, head-on
+        (3.0, 2.0, -0.6, 1.0, Direction.FRONT),  # too little roll: both wings, head-on
         (3.0, 2.0, 0.9, 1.0, Direction.FRONT),  # a roll of the step's sign: both wings
         (-3.0, 2.0, -0.9, 1.0, Direction.FRONT_LEFT),  # the step says the wing, not the balance
-        (3.0, -1.8, 0.5, 1.0, Direction.FRONT_RIGHT),
-        (0.0, -2.0, 0.7, -1.0, Direction.BACK_LEFT),  # flown backward: the step's sense turns
-        (0.0, 2.0, -0.7, -1.0, Direction.BACK_RIGHT),
+        (3.0, -1.8, 0.85, 1.0, Direction.FRONT_RIGHT),
+        (0.0, -2.0, 1.5, -1.0, Direction.BACK_LEFT),  # flown backward: the step's sense turns
+        (0.0, 2.0, -1.5, -1.0, Direction.BACK_RIGHT),
+        (0.0, 2.0, -0.9, -1.0, Direction.BACK),  # a backward sweep's touch rolls the body more
         (3.0, 0.0, 0.0, -1.0, Direction.BACK),  # the gyro saw no step
     ],
 )

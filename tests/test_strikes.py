@@ -13,8 +13,11 @@ import pytest
 
 from flapnav.cli import main
 from flapnav.experiments.strikes import (
+    APPROACH_M,
     DIRECTIONS,
+    Approach,
     battery_world,
+    draw_approach,
     first_touch,
     fly_direction,
     summarise,
@@ -33,6 +36,27 @@ def test_battery_worlds_put_the_wall_where_only_the_meant_wings_reach():
     assert left.center_m[1] - 0.5 * left.size_m[1] == pytest.approx(0.0)
     assert battery_world("back-left").mission.goal_m[0] < 0.0
     assert surface_height_below(front, 0.0, 0.0) > 0.5  # the wall stands on the route
+
+
+def test_each_flight_meets_its_wall_its_own_way_drawn_from_its_seed():
+    import numpy as np
+
+    drawn = [draw_approach(np.random.default_rng(seed)) for seed in range(200)]
+    distance = np.array([a.distance_m for a in drawn])
+    lateral = np.array([a.lateral_m for a in drawn])
+    speed = np.array([a.speed_m_s for a in drawn])
+    assert 0.13 <= distance.min() < 0.135 and 0.165 < distance.max() <= 0.17
+    assert -0.005 <= lateral.min() < -0.004 and 0.004 < lateral.max() <= 0.005
+    assert 0.08 <= speed.min() < 0.085 and 0.115 < speed.max() <= 0.12
+    assert draw_approach(np.random.default_rng(7)) == draw_approach(np.random.default_rng(7))
+    world = battery_world("back-right", Approach(0.14, -0.004, 0.09))
+    (wall,) = world.boxes
+    assert world.mission.start_m == pytest.approx((0.5 * wall.size_m[0] + 0.14, -0.004))
+    assert world.mission.goal_m[1] == pytest.approx(-0.004)
+    assert world.mission.cruise_speed_m_s == pytest.approx(0.09)
+    # the wall does not move: its edge stays on the centre line, the route's start beyond it
+    assert wall.center_m[1] + 0.5 * wall.size_m[1] == pytest.approx(0.0)
+    assert battery_world("front").mission.start_m[0] == pytest.approx(-0.01 - APPROACH_M)
 
 
 def test_first_touch_reads_wings_and_sweep_from_the_truth():
@@ -64,8 +88,9 @@ def test_strike_battery_one_flight_per_direction(tmp_path, capsys):
     assert main(["strikes", "--seeds", "1", "--workers", "2", "--out", str(out)]) == 0
     rows = list(csv.DictReader((out / "strike_battery.csv").open()))
     assert [r["direction"] for r in rows] == list(DIRECTIONS)
-    # every flight touched the wall as the battery meant it to
+    # every flight touched the wall as the battery meant it to, each approached its own way
     assert all(r["struck"] == r["direction"] for r in rows)
+    assert len({r["approach_m"] for r in rows}) == 6 and len({r["speed_m_s"] for r in rows}) == 6
     summary = json.loads((out / "summary.json").read_text())
     assert summary["overall"]["flights"] == 6
     # here 6 of 6 right; over 5 flights per direction with nine base seeds 264 of 270

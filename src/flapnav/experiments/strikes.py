@@ -10,14 +10,18 @@ and nothing else to feel with, into a wall from each of the six directions:
 - ``front-left`` ... ``back-right``: the same wall moved sideways so that its edge lies on
   the route's centre line: only the wing on that side reaches it.
 
-The route starts 0.15 m before the wall's face and ends beyond it; each flight lasts
-``time_limit_s`` (the take-off, the in-flight reference and about five seconds at the
-wall). A flight is scored from its log's truth (scoring only): the first touch's wing(s)
-(both when the other wing touches within ``BOTH_WINGS_S``) and sweep (the touching wing's
-stroke angle: positive ahead); the robot's answer is its first obstacle in ``map.json``
-(what the flight software believed: the direction resolved by the travel and the touch the
-gyro saw, :func:`~flapnav.flight.navigation.resolve_direction`), and the perception's raw
-direction (its first collision event) is kept beside it.
+Each flight meets its wall in its own way (:func:`draw_approach`, from the flight's seed):
+the route starts 0.13-0.17 m before the wall's face, runs within 5 mm either side of the
+centre line and is flown at 0.08-0.12 m/s, so the touch comes at any phase of the wingbeat,
+with a wing reaching a little more or less past the edge, and harder or softer (with one
+geometry for all, the flights of a direction repeat one touch). The route ends beyond the
+wall; each flight lasts ``time_limit_s`` (the take-off, the in-flight reference and about
+five seconds at the wall). A flight is scored from its log's truth (scoring only): the
+first touch's wing(s) (both when the other wing touches within ``BOTH_WINGS_S``) and sweep
+(the touching wing's stroke angle: positive ahead); the robot's answer is its first
+obstacle in ``map.json`` (what the flight software believed: the direction resolved by the
+travel and the touch the gyro saw, :func:`~flapnav.flight.navigation.resolve_direction`),
+and the perception's raw direction (its first collision event) is kept beside it.
 
 Writes ``DIR/strike_battery.csv`` (one row per flight), ``DIR/summary.json`` (rates overall
 and per direction), ``DIR/strike_battery.png`` (what was sensed against what was struck) and
@@ -51,20 +55,46 @@ DIRECTIONS = tuple(d.value for d in Direction)
 WALL_WIDTH_M = 0.30
 WALL_THICKNESS_M = 0.02
 WALL_HEIGHT_M = 0.6096
-APPROACH_M = 0.15  # from the start to the wall's face
+APPROACH_M = 0.15  # from the start to the wall's face (the middle of the drawn span)
+APPROACH_SPREAD_M = 0.02  # the distance drawn in APPROACH_M ± this
+LATERAL_SPREAD_M = 0.005  # the route's offset along y, drawn in ± this (the other wing's
+# root lies 14 mm from the centre line: it stays clear of a wall edge there)
+CRUISE_M_S = 0.10
+CRUISE_SPREAD_M_S = 0.02  # the speed drawn in CRUISE_M_S ± this
 TIME_LIMIT_S = 16.0
 BOTH_WINGS_S = 0.06  # the other wing touching this soon after the first: both wings
 MAX_PAYLOAD_G = 9.0  # with 12 g hover needs about 17 V
 
 
-def battery_world(direction: str) -> World:
-    """The world of one battery direction (module docstring)."""
+@dataclass(frozen=True)
+class Approach:
+    """How one flight meets its wall: the route's start ``distance_m`` before the wall's
+    face, offset ``lateral_m`` along y (+y: toward the left wing), flown at ``speed_m_s``."""
+
+    distance_m: float = APPROACH_M
+    lateral_m: float = 0.0
+    speed_m_s: float = CRUISE_M_S
+
+
+def draw_approach(rng: np.random.Generator) -> Approach:
+    """An approach drawn uniformly within the spreads about the nominal one."""
+    distance, lateral, speed = rng.uniform(-1.0, 1.0, size=3)
+    return Approach(
+        APPROACH_M + APPROACH_SPREAD_M * float(distance),
+        LATERAL_SPREAD_M * float(lateral),
+        CRUISE_M_S + CRUISE_SPREAD_M_S * float(speed),
+    )
+
+
+def battery_world(direction: str, approach: Approach = Approach()) -> World:
+    """The world of one battery direction (module docstring), met by ``approach``."""
     if direction not in DIRECTIONS:
         raise ValueError(f"unknown direction {direction!r}")
     sign = 1.0 if direction.startswith("front") else -1.0
     face = 0.5 * WALL_THICKNESS_M
-    start = -sign * (face + APPROACH_M)
+    start = -sign * (face + approach.distance_m)
     goal = sign * (face + APPROACH_M + 0.1)
+    y = approach.lateral_m
     side = {"left": 1.0, "right": -1.0}.get(direction.rpartition("-")[2], 0.0)
     centre_y = side * 0.5 * WALL_WIDTH_M
     text = f"""
@@ -78,9 +108,9 @@ center = [0.0, {centre_y}, {0.5 * WALL_HEIGHT_M}]
 size = [{WALL_THICKNESS_M}, {WALL_WIDTH_M}, {WALL_HEIGHT_M}]
 
 [mission]
-start = [{start}, 0.0]
-goal = [{goal}, 0.0]
-cruise_speed = 0.10
+start = [{start}, {y}]
+goal = [{goal}, {y}]
+cruise_speed = {approach.speed_m_s}
 clearance_chords = 3.3
 time_limit_s = {TIME_LIMIT_S}
 """
@@ -92,6 +122,9 @@ class StrikeRow:
     direction: str  # the battery's direction (the wall's place)
     seed: int  # the flight's
     payload_g: float  # carried in the torso
+    approach_m: float  # the drawn approach (Approach)
+    lateral_m: float
+    speed_m_s: float
     drive_v: float  # the median drive amplitude over the flight's route
     struck: str | None  # the first touch, from the truth in the log
     sensed: str | None  # the flight software's first obstacle (resolved)
@@ -130,11 +163,14 @@ def fly_direction(
     seed: int,
 ) -> StrikeRow:
     """Flight ``index`` of a direction (a task: ``seed`` is the flight's), carrying
-    ``payload_g``."""
+    ``payload_g``. The approach is drawn from the seed's first child (the flight itself
+    draws from the seed)."""
     name = f"{direction}-{index}" if payload_g == 0.0 else f"{direction}-{payload_g:g}g-{index}"
     folder = Path(out_dir) / name
+    approach = draw_approach(np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0]))
     options = FlightOptions(seed=seed, sense=True, randomize=randomize, figures=False)
-    fly(battery_world(direction), folder, options, with_payload(RobotParams(), 1e-3 * payload_g))
+    world = battery_world(direction, approach)
+    fly(world, folder, options, with_payload(RobotParams(), 1e-3 * payload_g))
     columns = ["t_s", "contact_wing_left", "contact_wing_right", "stroke_left_rad", "phase"]
     log = read_log(
         folder / "log.parquet",
@@ -152,6 +188,9 @@ def fly_direction(
         direction,
         seed,
         payload_g,
+        approach.distance_m,
+        approach.lateral_m,
+        approach.speed_m_s,
         drive,
         struck,
         sensed,

@@ -12,10 +12,13 @@ millisecond or two, toward that wing's side (forward sweep, left wing: +z; the r
 a backward sweep: the other way). That first step is the clean part of a touch. What
 follows swings both ways: the wing rebounds, the other wing's stroke turns the body back
 and the controller answers, and the swings are several times larger than the step (a
-median 8 rad/s of yaw against a step of about 2). A one-wing touch also rolls the body, on
-average over the next four wingbeats, with the sign opposite to the step's (the struck
-wing's side drops after a touch in a forward sweep and rises after one in a backward
-sweep); a wall met by both wings steps the yaw too (one wing leads) but rolls it little.
+median 8 rad/s of yaw against a step of about 2). A one-wing touch also rolls the body,
+with the sign opposite to the step's (the struck wing's side drops after a touch in a
+forward sweep and rises after one in a backward sweep), within the next four wingbeats:
+after a forward sweep's touch mostly over the first two, after a backward sweep's over the
+last two, and often turning back after, so the roll is read over the two wingbeats where it
+is strongest; a wall met by both wings steps the yaw too (one wing leads) but rolls it
+little.
 The touch is the first step from calm flight: often the first touches are grazes whose
 currents stay below the strike bounds, and the first wingbeat that counts toward a strike
 comes a few wingbeats, or a second or more, later, when the body is already swinging; and
@@ -27,20 +30,22 @@ Without gyro samples (a recording without IMU columns) every method answers None
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
 Rates = tuple[float, float, float]  # roll, pitch, yaw rate (body x, y, z), rad/s
+TIME_TOLERANCE_S = 1e-6  # sample times closer than this are one (clock rounding)
 
 
 @dataclass(frozen=True, slots=True)
 class Touch:
     """The start of a touch as the gyro saw it (:meth:`BodyRates.touch`): ``t_s`` the first
     yaw-rate step (None: no step in the window), ``yaw_step_rad_s`` its size, sign kept,
-    and ``roll_turn_rad_s`` the roll rate's mean departure over the following
-    ``turn_s`` (both 0 without a step)."""
+    and ``roll_turn_rad_s`` the roll that followed (:meth:`BodyRates._roll_turn`; both 0
+    without a step)."""
 
     t_s: float | None
     yaw_step_rad_s: float
@@ -50,25 +55,29 @@ class Touch:
 class BodyRates:
     """The gyro samples of the last ``history_s`` (see the module docstring). A step is a yaw
     rate more than ``step_rad_s`` from its mean over ``baseline_s``, which ends ``gap_s``
-    before it; steps with no more than ``calm_s`` between them are one disturbance;
-    ``turn_s`` (about four wingbeats) is the span of the roll that follows a touch."""
+    before it, and that stays beyond it, on the same side, for ``sustain_s`` (a touch
+    pushes the wing back for milliseconds; a noise spike lasts one sample); steps with no
+    more than ``calm_s`` between them are one disturbance; ``turn_wingbeats`` (about
+    116 ms) is the span of the roll that follows a touch."""
 
     def __init__(
         self,
         history_s: float = 4.0,
-        step_rad_s: float = 1.5,
+        step_rad_s: float = 1.2,
         baseline_s: float = 0.04,
         gap_s: float = 0.0015,
+        sustain_s: float = 0.002,
         calm_s: float = 0.5,
-        turn_s: float = 0.116,
+        turn_wingbeats: int = 4,
     ) -> None:
         self._samples: deque[tuple[float, float, float, float]] = deque()
         self.history_s = history_s
         self.step_rad_s = step_rad_s
         self.baseline_s = baseline_s
         self.gap_s = gap_s
+        self.sustain_s = sustain_s
         self.calm_s = calm_s
-        self.turn_s = turn_s
+        self.turn_wingbeats = turn_wingbeats
 
     def add(self, t_s: float, roll_rad_s: float, pitch_rad_s: float, yaw_rad_s: float) -> None:
         samples = self._samples
@@ -101,31 +110,73 @@ class BodyRates:
             return None
         return now, before
 
-    def touch(self, t_lo_s: float, t_hi_s: float) -> Touch | None:
+    def touch(self, t_lo_s: float, t_hi_s: float, wingbeat_s: float) -> Touch | None:
         """The touch that began the disturbance going on at ``t_hi_s``: the first yaw-rate
         step with onset in [t_lo_s, t_hi_s) (from the first sample with a full baseline
         behind it, where the samples begin later) after the last calm of ``calm_s`` or more
-        in that window, its size and the roll that followed it (over what the samples cover
-        of ``turn_s``). None without samples in the window."""
-        lead = self.gap_s + self.baseline_s
-        rows = [s for s in self._samples if t_lo_s - lead <= s[0] < t_hi_s + self.turn_s]
+        in that window, its size and the roll that followed it (:meth:`_roll_turn`, over
+        what the samples cover of :meth:`turn_s`; ``wingbeat_s``: the wingbeat period).
+        None without samples in the window."""
+        lead = self.gap_s + max(self.baseline_s, wingbeat_s)
+        t_end_s = t_hi_s + self.turn_s(wingbeat_s)
+        rows = [s for s in self._samples if t_lo_s - lead <= s[0] < t_end_s]
         if not rows:
             return None
         data = np.array(rows)
         t, roll, yaw = data[:, 0], data[:, 1], data[:, 3]
-        begin = np.searchsorted(t, t - lead)
+        begin = np.searchsorted(t, t - self.gap_s - self.baseline_s)
         end = np.searchsorted(t, t - self.gap_s)
         count = end - begin
         sums = np.concatenate(([0.0], np.cumsum(yaw)))
         baseline = (sums[end] - sums[begin]) / np.maximum(count, 1)
         candidate = (t >= t_lo_s) & (t < t_hi_s) & (t - lead >= t[0]) & (count > 0)
-        steps = np.flatnonzero(candidate & (np.abs(yaw - baseline) > self.step_rad_s))
+        steps = np.flatnonzero(candidate & self._sustained(t, yaw, baseline))
         calm = np.flatnonzero(np.diff(t[steps]) >= self.calm_s)
         if calm.size:  # the body was calm in between: the last disturbance's first step
             steps = steps[calm[-1] + 1 :]
         if steps.size == 0:
             return Touch(None, 0.0, 0.0) if candidate.any() else None
         k = int(steps[0])
-        before = roll[begin[k] : end[k]].mean()
-        after = (t >= t[k]) & (t < t[k] + self.turn_s)
-        return Touch(float(t[k]), float(yaw[k] - baseline[k]), float(roll[after].mean() - before))
+        step = float(yaw[k] - baseline[k])
+        return Touch(float(t[k]), step, self._roll_turn(t, roll, float(t[k]), step, wingbeat_s))
+
+    def _roll_turn(
+        self, t: np.ndarray, roll: np.ndarray, onset_s: float, step: float, wingbeat_s: float
+    ) -> float:
+        """The roll after a touch at ``onset_s``: the roll rate's mean over two wingbeats,
+        less its mean over the wingbeat before the step's gap (whole wingbeats: the
+        wingbeat's ripple cancels), in the two-wingbeat window within :meth:`turn_s` (slid
+        by a wingbeat) where it departs most against the step's sign. A touch rolls the
+        body either at once or a wingbeat or two later; over all of :meth:`turn_s` the roll
+        often turns back and its mean fades. 0 where the samples cover no window."""
+        before = roll[(t >= onset_s - self.gap_s - wingbeat_s) & (t < onset_s - self.gap_s)]
+        turns = []
+        for i in range(self.turn_wingbeats - 1):
+            start = onset_s + i * wingbeat_s
+            inside = roll[(t >= start) & (t < start + 2.0 * wingbeat_s)]
+            if inside.size and before.size:
+                turns.append(float(inside.mean() - before.mean()))
+        if not turns:
+            return 0.0
+        return max(turns, key=lambda turn: -math.copysign(1.0, step) * turn)
+
+    def turn_s(self, wingbeat_s: float) -> float:
+        """The span of the roll that follows a touch, for a wingbeat period ``wingbeat_s``."""
+        return self.turn_wingbeats * wingbeat_s
+
+    def _sustained(self, t: np.ndarray, yaw: np.ndarray, baseline: np.ndarray) -> np.ndarray:
+        """Per sample: its yaw rate and every later one within ``sustain_s`` lie more than
+        ``step_rad_s`` from its baseline, on the same side (False where the samples end
+        before ``sustain_s`` has passed)."""
+        departure = yaw - baseline
+        side = np.sign(departure)
+        sustained = np.abs(departure) > self.step_rad_s
+        span = self.sustain_s - TIME_TOLERANCE_S
+        last = np.searchsorted(t, t + span + 2.0 * TIME_TOLERANCE_S, side="right") - 1
+        sustained &= t[last] >= t + span
+        for offset in range(1, int(np.max(last - np.arange(t.size), initial=0)) + 1):
+            later = np.minimum(np.arange(t.size) + offset, t.size - 1)
+            within = offset <= last - np.arange(t.size)
+            beyond = side * (yaw[later] - baseline) > self.step_rad_s
+            sustained &= ~within | beyond
+        return sustained

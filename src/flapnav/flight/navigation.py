@@ -48,7 +48,9 @@ STRIKE_REACH_M: dict[Direction, tuple[float, float]] = {
 
 
 ONE_WING_BALANCE = 1.9  # |balance| from which a strike in flight was one wing's (no gyro)
-ONE_WING_ROLL_RAD_S = 0.4  # |roll after the touch| from which it was one wing's
+# |roll after the touch| from which it was one wing's, per sweep: a touch in a backward
+# sweep rolls the body more, that of one wing and that of a wall met by both alike
+ONE_WING_ROLL_RAD_S = {HalfStroke.FORWARD: 0.7, HalfStroke.BACKWARD: 1.4}
 
 
 def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
@@ -67,12 +69,12 @@ def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
     The wing(s), where the gyro saw the touch begin (:meth:`~flapnav.flight.body.
     BodyRates.touch`): the yaw rate's first step goes toward the struck wing's side in the
     sweep's sense s (+1 forward, −1 backward), so the left wing when s · step > 0. One wing
-    alone when the roll over the next four wingbeats is at least ``ONE_WING_ROLL_RAD_S``
-    and of the sign opposite to the step's; both wings otherwise (a wall across the route
-    steps the yaw too, as one wing leads, but rolls the body little, or either way), and
-    when no step was seen. Without a gyro the balance decides alone: one wing from
-    ±``ONE_WING_BALANCE``. On a leg along body y, or with neither, the sensed direction
-    stands."""
+    alone when the roll that followed (over the two of the next four wingbeats where it is
+    strongest) is at least the sweep's ``ONE_WING_ROLL_RAD_S`` and of the sign opposite to
+    the step's; both wings otherwise (a wall across the route steps the yaw too, as one
+    wing leads, but rolls the body less, or either way), and when no step was seen.
+    Without a gyro the balance decides alone: one wing from ±``ONE_WING_BALANCE``. On a leg
+    along body y, or with neither, the sensed direction stands."""
     along = float(travel[0])
     if abs(along) < 0.3:
         return event.direction
@@ -80,7 +82,7 @@ def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
     sense = 1.0 if sweep is HalfStroke.FORWARD else -1.0
     step, roll, balance = event.yaw_step_rad_s, event.roll_turn_rad_s, event.balance
     if step is not None and roll is not None:
-        if abs(roll) >= ONE_WING_ROLL_RAD_S and roll * step < 0.0:
+        if abs(roll) >= ONE_WING_ROLL_RAD_S[sweep] and roll * step < 0.0:
             wings = frozenset((Wing.LEFT if sense * step > 0.0 else Wing.RIGHT,))
         else:
             wings = frozenset(Wing)

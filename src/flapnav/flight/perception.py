@@ -246,7 +246,7 @@ class Perception:
         ready, waiting = [], []
         for event, period in self._pending:
             impact = event.t_s if event.impact_t_s is None else event.impact_t_s
-            covered = t_s >= impact + self.body.turn_s
+            covered = t_s >= impact + self.body.turn_s(period)
             late = t_s >= event.t_s + self.touch_hold_s
             (ready if covered or late or not self._gyro else waiting).append((event, period))
         self._pending = waiting
@@ -261,7 +261,7 @@ class Perception:
         if event.impact_t_s is None:
             return event
         start = event.impact_t_s - period_s - self.touch_lookback_s
-        touch = self.body.touch(start, event.impact_t_s)
+        touch = self.body.touch(start, event.impact_t_s, period_s)
         if touch is None:
             return event
         return replace(
