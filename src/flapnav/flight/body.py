@@ -151,10 +151,10 @@ class BodyRates:
         often turns back and its mean fades. 0 where the samples cover no window."""
         before = roll[(t >= onset_s - self.gap_s - wingbeat_s) & (t < onset_s - self.gap_s)]
         turns = []
-        for i in range(self.turn_wingbeats - 1):
+        for i in range(self.turn_wingbeats - 1 if before.size else 0):
             start = onset_s + i * wingbeat_s
             inside = roll[(t >= start) & (t < start + 2.0 * wingbeat_s)]
-            if inside.size and before.size:
+            if inside.size:
                 turns.append(float(inside.mean() - before.mean()))
         if not turns:
             return 0.0
@@ -170,13 +170,12 @@ class BodyRates:
         before ``sustain_s`` has passed)."""
         departure = yaw - baseline
         side = np.sign(departure)
-        sustained = np.abs(departure) > self.step_rad_s
-        span = self.sustain_s - TIME_TOLERANCE_S
-        last = np.searchsorted(t, t + span + 2.0 * TIME_TOLERANCE_S, side="right") - 1
-        sustained &= t[last] >= t + span
-        for offset in range(1, int(np.max(last - np.arange(t.size), initial=0)) + 1):
-            later = np.minimum(np.arange(t.size) + offset, t.size - 1)
-            within = offset <= last - np.arange(t.size)
+        index = np.arange(t.size)
+        last = np.searchsorted(t, t + self.sustain_s + TIME_TOLERANCE_S, side="right") - 1
+        covered = t[last] >= t + self.sustain_s - TIME_TOLERANCE_S
+        sustained = covered & (np.abs(departure) > self.step_rad_s)
+        for offset in range(1, int(np.max(last - index, initial=0)) + 1):
+            later = np.minimum(index + offset, t.size - 1)
             beyond = side * (yaw[later] - baseline) > self.step_rad_s
-            sustained &= ~within | beyond
+            sustained &= (index + offset > last) | beyond
         return sustained
