@@ -282,16 +282,27 @@ def test_body_rates_and_the_touch_from_the_gyro() -> None:
     touch = body.touch(0.5, 1.08, 1.0 / 34.0)
     assert touch.t_s == pytest.approx(1.0)
     assert touch.yaw_step_rad_s == pytest.approx(2.0, abs=0.5)
-    # the roll against the step's sign, over the two wingbeats where it is strongest (the
-    # third and fourth: -1.5 rad/s over 58 of their 59 ms); over all four it averages -0.6
-    assert touch.roll_turn_rad_s == pytest.approx(-1.5 * 0.0576 / 0.0588, abs=0.03)
+    # the roll per two-wingbeat window, slid by a wingbeat: strongest over the third and
+    # fourth wingbeats (-1.5 rad/s over 58 of their 59 ms); over all four it averages -0.6
+    wingbeat = 1.0 / 34.0
+
+    def overlap(start: float, lo: float, hi: float) -> float:
+        return max(0.0, min(hi, start + 2 * wingbeat) - max(lo, start))
+
+    starts = [i * wingbeat for i in range(5)]
+    expected = [
+        (0.6 * overlap(s, 0.0, 0.03) - 1.5 * overlap(s, 0.06, 0.12)) / (2 * wingbeat)
+        for s in starts
+    ]
+    assert touch.roll_turns_rad_s == pytest.approx(expected, abs=0.03)
+    assert min(touch.roll_turns_rad_s) == pytest.approx(-1.5 * 0.0576 / 0.0588, abs=0.03)
     # a window that starts after the first steps finds the later one; the touch of a later
     # disturbance is its own first step, after the calm; a window in the calm finds none
     assert body.touch(1.15, 1.4, 1.0 / 34.0).yaw_step_rad_s < -1.5
     assert body.touch(0.5, 1.4, 1.0 / 34.0).t_s == pytest.approx(1.0)
     assert body.touch(0.5, 2.1, 1.0 / 34.0).t_s == pytest.approx(2.0)
     quiet = body.touch(0.3, 0.9, 1.0 / 34.0)
-    assert quiet.t_s is None and quiet.yaw_step_rad_s == 0.0 and quiet.roll_turn_rad_s == 0.0
+    assert quiet.t_s is None and quiet.yaw_step_rad_s == 0.0 and quiet.roll_turns_rad_s == ()
 
 
 def test_collision_events_carry_the_touch_once_the_gyro_covers_the_roll() -> None:
@@ -302,24 +313,26 @@ def test_collision_events_carry_the_touch_once_the_gyro_covers_the_roll() -> Non
         perception.body.add(*_touch_gyro(k))
     perception._gyro = True
     assert perception._release(1.12) == []  # held: the roll after it is not covered yet
-    for k in range(1120, 1160):
+    covered = 1.03 + perception.body.turn_s(1 / 34)  # six wingbeats after the impact
+    for k in range(1120, round(1000 * covered) + 1):
         perception.body.add(*_touch_gyro(k))
-    (released,) = perception._release(1.16)
+    assert perception._release(covered - 0.002) == []
+    (released,) = perception._release(covered + 0.001)
     assert released.touch_t_s == pytest.approx(1.0)
     entry = event_json(released)
     assert entry["touch_t"] == pytest.approx(1.0)
     assert entry["yaw_step_rad_s"] == pytest.approx(2.0, abs=0.5)
-    assert entry["roll_turn_rad_s"] < -0.4
+    assert min(entry["roll_turns_rad_s"]) < -0.4
     # an event confirmed later in the same disturbance looks back to the same first step;
     # one after the body was calm again, to its own
-    fed = 1160
+    fed = round(1000 * covered) + 1
     for impact, touch_t in ((1.35, 1.0), (2.05, 2.0)):
         later = CollisionEvent(impact + 0.05, Direction.FRONT, 1.5, HalfStroke.BACKWARD, 40, impact)
         perception._pending = [(later, 1 / 34)]
-        for k in range(fed, round(1000 * (impact + 0.12))):
+        for k in range(fed, round(1000 * (impact + 0.18))):
             perception.body.add(*_touch_gyro(k))
-        fed = round(1000 * (impact + 0.12))
-        (released,) = perception._release(impact + 0.12)
+        fed = round(1000 * (impact + 0.18))
+        (released,) = perception._release(impact + 0.18)
         assert released.touch_t_s == pytest.approx(touch_t, abs=0.002)
     # at the end of a recording a held event goes out with what the gyro covered
     perception._pending = [(event, 1 / 34)]
@@ -330,7 +343,7 @@ def test_collision_events_carry_the_touch_once_the_gyro_covers_the_roll() -> Non
     perception._pending = [(event, 1 / 34)]
     (released,) = perception._release(1.12)
     assert released.touch_t_s is None and released.yaw_step_rad_s is None
-    assert released.roll_turn_rad_s is None
+    assert released.roll_turns_rad_s is None
 
 
 def test_touches_while_the_drive_changes_sharply_are_judged_and_the_step_modelled() -> None:

@@ -16,6 +16,7 @@ from flapnav.flight.navigation import (
     TerrainParams,
     WallAvoider,
     resolve_direction,
+    roll_turn,
 )
 from flapnav.flight.wingbeat import HalfStroke
 from flapnav.world import parse_world
@@ -132,8 +133,9 @@ def test_a_strike_in_flight_takes_its_sweep_from_the_travel_and_its_wing_from_th
 
 
 def touched(direction, balance, step, roll):
+    """An event whose touch rolled the body by ``roll`` over its second window."""
     return CollisionEvent(
-        5.0, direction, 1.5, HalfStroke.FORWARD, 10, 4.9, balance, 4.7, step, roll
+        5.0, direction, 1.5, HalfStroke.FORWARD, 10, 4.9, balance, 4.7, step, (0.0, roll, 0.0)
     )
 
 
@@ -155,6 +157,25 @@ def test_the_touch_says_one_wing_by_its_roll_and_which_by_its_yaw_step(
 ):
     event = touched(Direction.FRONT_LEFT, balance, step, roll)
     assert resolve_direction(event, np.array([travel, 0.0])) is expected
+
+
+def test_the_roll_is_read_over_four_wingbeats_in_a_forward_sweep_and_six_in_a_backward():
+    # windows starting 0-4 wingbeats after the touch; the step's sign is +, so the roll
+    # that counts is the most negative window within the sweep's span
+    turns = (0.3, -0.4, -0.5, -1.6, -0.9)
+    assert roll_turn(turns, 2.0, HalfStroke.FORWARD) == -0.5  # the first three windows
+    assert roll_turn(turns, 2.0, HalfStroke.BACKWARD) == -1.6
+    assert roll_turn(turns, -2.0, HalfStroke.FORWARD) == 0.3
+    assert roll_turn((), 2.0, HalfStroke.BACKWARD) == 0.0
+    # a loaded robot's late roll after a one-wing touch in a backward sweep is read
+    late = CollisionEvent(
+        5.0, Direction.BACK, 1.5, HalfStroke.BACKWARD, 10, 4.9, 0.0, 4.7, 2.0, turns
+    )
+    assert resolve_direction(late, np.array([-1.0, 0.0])) is Direction.BACK_RIGHT
+    forward = CollisionEvent(
+        5.0, Direction.FRONT, 1.5, HalfStroke.FORWARD, 10, 4.9, 0.0, 4.7, -2.0, (0.1, 0.3, 0.5, 1.6)
+    )
+    assert resolve_direction(forward, np.array([1.0, 0.0])) is Direction.FRONT
 
 
 def test_head_on_strikes_keep_going_round_and_one_wing_strikes_shift_away_from_that_side():

@@ -93,7 +93,7 @@ def test_strike_battery_one_flight_per_direction(tmp_path, capsys):
     assert len({r["approach_m"] for r in rows}) == 6 and len({r["speed_m_s"] for r in rows}) == 6
     summary = json.loads((out / "summary.json").read_text())
     assert summary["overall"]["flights"] == 6
-    # here 6 of 6 right; over 5 flights per direction with ten base seeds 296 of 300
+    # here 6 of 6 right; over 5 flights per direction with four fresh base seeds 117 of 120
     # (README). The bound leaves one flight of margin: a touch is chaotic, and another
     # CPU's last bits may turn one flight
     assert summary["overall"]["right"] >= 5

@@ -14,11 +14,11 @@ follows swings both ways: the wing rebounds, the other wing's stroke turns the b
 and the controller answers, and the swings are several times larger than the step (a
 median 8 rad/s of yaw against a step of about 2). A one-wing touch also rolls the body,
 with the sign opposite to the step's (the struck wing's side drops after a touch in a
-forward sweep and rises after one in a backward sweep), within the next four wingbeats:
-after a forward sweep's touch mostly over the first two, after a backward sweep's over the
-last two, and often turning back after, so the roll is read over the two wingbeats where it
-is strongest; a wall met by both wings steps the yaw too (one wing leads) but rolls it
-little.
+forward sweep and rises after one in a backward sweep), within a few wingbeats: after a
+forward sweep's touch mostly over the first two, after a backward sweep's over the third
+and fourth (a loaded robot's a wingbeat or two later still), and often turning back after,
+so the roll is read per two-wingbeat window (:attr:`Touch.roll_turns_rad_s`); a wall met by
+both wings steps the yaw too (one wing leads) but rolls it little.
 The touch is the first step from calm flight: often the first touches are grazes whose
 currents stay below the strike bounds, and the first wingbeat that counts toward a strike
 comes a few wingbeats, or a second or more, later, when the body is already swinging; and
@@ -30,7 +30,6 @@ Without gyro samples (a recording without IMU columns) every method answers None
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -44,12 +43,13 @@ TIME_TOLERANCE_S = 1e-6  # sample times closer than this are one (clock rounding
 class Touch:
     """The start of a touch as the gyro saw it (:meth:`BodyRates.touch`): ``t_s`` the first
     yaw-rate step (None: no step in the window), ``yaw_step_rad_s`` its size, sign kept,
-    and ``roll_turn_rad_s`` the roll that followed (:meth:`BodyRates._roll_turn`; both 0
-    without a step)."""
+    (0 without a step), and ``roll_turns_rad_s`` the roll that followed: its departures
+    over the two-wingbeat windows that start at the step and one, two, ... wingbeats after
+    it (:meth:`BodyRates._roll_turns`; empty without a step)."""
 
     t_s: float | None
     yaw_step_rad_s: float
-    roll_turn_rad_s: float
+    roll_turns_rad_s: tuple[float, ...]
 
 
 class BodyRates:
@@ -58,7 +58,7 @@ class BodyRates:
     before it, and that stays beyond it, on the same side, for ``sustain_s`` (a touch
     pushes the wing back for milliseconds; a noise spike lasts one sample); steps with no
     more than ``calm_s`` between them are one disturbance; ``turn_wingbeats`` (about
-    116 ms) is the span of the roll that follows a touch."""
+    175 ms) is the span of the roll that follows a touch."""
 
     def __init__(
         self,
@@ -68,7 +68,7 @@ class BodyRates:
         gap_s: float = 0.0015,
         sustain_s: float = 0.002,
         calm_s: float = 0.5,
-        turn_wingbeats: int = 4,
+        turn_wingbeats: int = 6,
     ) -> None:
         self._samples: deque[tuple[float, float, float, float]] = deque()
         self.history_s = history_s
@@ -114,7 +114,7 @@ class BodyRates:
         """The touch that began the disturbance going on at ``t_hi_s``: the first yaw-rate
         step with onset in [t_lo_s, t_hi_s) (from the first sample with a full baseline
         behind it, where the samples begin later) after the last calm of ``calm_s`` or more
-        in that window, its size and the roll that followed it (:meth:`_roll_turn`, over
+        in that window, its size and the roll that followed it (:meth:`_roll_turns`, over
         what the samples cover of :meth:`turn_s`; ``wingbeat_s``: the wingbeat period).
         None without samples in the window."""
         lead = self.gap_s + max(self.baseline_s, wingbeat_s)
@@ -135,30 +135,29 @@ class BodyRates:
         if calm.size:  # the body was calm in between: the last disturbance's first step
             steps = steps[calm[-1] + 1 :]
         if steps.size == 0:
-            return Touch(None, 0.0, 0.0) if candidate.any() else None
+            return Touch(None, 0.0, ()) if candidate.any() else None
         k = int(steps[0])
         step = float(yaw[k] - baseline[k])
-        return Touch(float(t[k]), step, self._roll_turn(t, roll, float(t[k]), step, wingbeat_s))
+        return Touch(float(t[k]), step, self._roll_turns(t, roll, float(t[k]), wingbeat_s))
 
-    def _roll_turn(
-        self, t: np.ndarray, roll: np.ndarray, onset_s: float, step: float, wingbeat_s: float
-    ) -> float:
-        """The roll after a touch at ``onset_s``: the roll rate's mean over two wingbeats,
-        less its mean over the wingbeat before the step's gap (whole wingbeats: the
-        wingbeat's ripple cancels), in the two-wingbeat window within :meth:`turn_s` (slid
-        by a wingbeat) where it departs most against the step's sign. A touch rolls the
-        body either at once or a wingbeat or two later; over all of :meth:`turn_s` the roll
-        often turns back and its mean fades. 0 where the samples cover no window."""
+    def _roll_turns(
+        self, t: np.ndarray, roll: np.ndarray, onset_s: float, wingbeat_s: float
+    ) -> tuple[float, ...]:
+        """The roll after a touch at ``onset_s``: per two-wingbeat window within
+        :meth:`turn_s`, slid by a wingbeat, the roll rate's mean less its mean over the
+        wingbeat before the step's gap (whole wingbeats: the wingbeat's ripple cancels). A
+        touch rolls the body at once or some wingbeats later, and the roll often turns back
+        after, so that its mean over all of :meth:`turn_s` fades. Only the windows the
+        samples reach."""
         before = roll[(t >= onset_s - self.gap_s - wingbeat_s) & (t < onset_s - self.gap_s)]
         turns = []
         for i in range(self.turn_wingbeats - 1 if before.size else 0):
             start = onset_s + i * wingbeat_s
             inside = roll[(t >= start) & (t < start + 2.0 * wingbeat_s)]
-            if inside.size:
-                turns.append(float(inside.mean() - before.mean()))
-        if not turns:
-            return 0.0
-        return max(turns, key=lambda turn: -math.copysign(1.0, step) * turn)
+            if not inside.size:
+                break
+            turns.append(float(inside.mean() - before.mean()))
+        return tuple(turns)
 
     def turn_s(self, wingbeat_s: float) -> float:
         """The span of the roll that follows a touch, for a wingbeat period ``wingbeat_s``."""

@@ -88,8 +88,8 @@ class CollisionEvent:
     (:func:`~flapnav.flight.navigation.resolve_direction`); where a gyro measured it, the
     touch that began the strike (:meth:`~flapnav.flight.body.BodyRates.touch`):
     ``touch_t_s`` its first yaw-rate step (None: no step), ``yaw_step_rad_s`` that step and
-    ``roll_turn_rad_s`` the roll that followed (both 0 without a step, None without a
-    gyro)."""
+    ``roll_turns_rad_s`` the roll that followed (:attr:`~flapnav.flight.body.Touch.
+    roll_turns_rad_s`; 0 and empty without a step, None without a gyro)."""
 
     t_s: float
     direction: Direction
@@ -100,7 +100,7 @@ class CollisionEvent:
     balance: float | None = None
     touch_t_s: float | None = None
     yaw_step_rad_s: float | None = None
-    roll_turn_rad_s: float | None = None
+    roll_turns_rad_s: tuple[float, ...] | None = None
 
     kind = EventKind.COLLISION
 
@@ -185,7 +185,9 @@ def event_json(event: Event) -> dict[str, Any]:
             balance=_round(event.balance, 3),
             touch_t=_round(event.touch_t_s, 4),
             yaw_step_rad_s=_round(event.yaw_step_rad_s, 3),
-            roll_turn_rad_s=_round(event.roll_turn_rad_s, 3),
+            roll_turns_rad_s=None
+            if event.roll_turns_rad_s is None
+            else [_round(turn, 3) for turn in event.roll_turns_rad_s],
             wingbeat=event.wingbeat,
         )
     elif isinstance(event, GroundEvent):

@@ -51,6 +51,18 @@ ONE_WING_BALANCE = 1.9  # |balance| from which a strike in flight was one wing's
 # |roll after the touch| from which it was one wing's, per sweep: a touch in a backward
 # sweep rolls the body more, that of one wing and that of a wall met by both alike
 ONE_WING_ROLL_RAD_S = {HalfStroke.FORWARD: 0.7, HalfStroke.BACKWARD: 1.4}
+# the wingbeats after the touch over which its roll is read, per sweep: a touch in a
+# backward sweep rolls the body later (a loaded robot's up to the sixth wingbeat), and
+# over more wingbeats a forward sweep's walls met by both wings roll it as much
+ROLL_SPAN_WINGBEATS = {HalfStroke.FORWARD: 4, HalfStroke.BACKWARD: 6}
+
+
+def roll_turn(turns: tuple[float, ...], step: float, sweep: HalfStroke) -> float:
+    """The roll after a touch in ``sweep``: of the two-wingbeat windows within the sweep's
+    ``ROLL_SPAN_WINGBEATS`` (:attr:`~flapnav.flight.body.Touch.roll_turns_rad_s`), the one
+    that departs most against the step's sign (0 without windows)."""
+    within = turns[: ROLL_SPAN_WINGBEATS[sweep] - 1]
+    return max(within, key=lambda turn: -math.copysign(1.0, step) * turn, default=0.0)
 
 
 def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
@@ -69,9 +81,9 @@ def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
     The wing(s), where the gyro saw the touch begin (:meth:`~flapnav.flight.body.
     BodyRates.touch`): the yaw rate's first step goes toward the struck wing's side in the
     sweep's sense s (+1 forward, −1 backward), so the left wing when s · step > 0. One wing
-    alone when the roll that followed (over the two of the next four wingbeats where it is
-    strongest) is at least the sweep's ``ONE_WING_ROLL_RAD_S`` and of the sign opposite to
-    the step's; both wings otherwise (a wall across the route steps the yaw too, as one
+    alone when the roll that followed (:func:`roll_turn`: over the two wingbeats where it
+    is strongest) is at least the sweep's ``ONE_WING_ROLL_RAD_S`` and of the sign opposite
+    to the step's; both wings otherwise (a wall across the route steps the yaw too, as one
     wing leads, but rolls the body less, or either way), and when no step was seen.
     Without a gyro the balance decides alone: one wing from ±``ONE_WING_BALANCE``. On a leg
     along body y, or with neither, the sensed direction stands."""
@@ -80,8 +92,9 @@ def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
         return event.direction
     sweep = HalfStroke.FORWARD if along > 0 else HalfStroke.BACKWARD
     sense = 1.0 if sweep is HalfStroke.FORWARD else -1.0
-    step, roll, balance = event.yaw_step_rad_s, event.roll_turn_rad_s, event.balance
-    if step is not None and roll is not None:
+    step, turns, balance = event.yaw_step_rad_s, event.roll_turns_rad_s, event.balance
+    if step is not None and turns is not None:
+        roll = roll_turn(turns, step, sweep)
         if abs(roll) >= ONE_WING_ROLL_RAD_S[sweep] and roll * step < 0.0:
             wings = frozenset((Wing.LEFT if sense * step > 0.0 else Wing.RIGHT,))
         else:

@@ -268,5 +268,5 @@ class Perception:
             event,
             touch_t_s=touch.t_s,
             yaw_step_rad_s=touch.yaw_step_rad_s,
-            roll_turn_rad_s=touch.roll_turn_rad_s,
+            roll_turns_rad_s=touch.roll_turns_rad_s,
         )
