@@ -42,7 +42,7 @@ TIME_TOLERANCE_S = 1e-6  # sample times closer than this are one (clock rounding
 @dataclass(frozen=True, slots=True)
 class Touch:
     """The start of a touch as the gyro saw it (:meth:`BodyRates.touch`): ``t_s`` the first
-    yaw-rate step (None: no step in the window), ``yaw_step_rad_s`` its size, sign kept,
+    yaw-rate step (None: no step in the window), ``yaw_step_rad_s`` its size, sign kept
     (0 without a step), and ``roll_turns_rad_s`` the roll that followed: its departures
     over the two-wingbeat windows that start at the step and one, two, ... wingbeats after
     it (:meth:`BodyRates._roll_turns`; empty without a step)."""
