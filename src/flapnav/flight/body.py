@@ -37,6 +37,9 @@ import numpy as np
 
 Rates = tuple[float, float, float]  # roll, pitch, yaw rate (body x, y, z), rad/s
 TIME_TOLERANCE_S = 1e-6  # sample times closer than this are one (clock rounding)
+# the wingbeats after a touch whose roll a Touch gives: the longest span it is read over (a
+# backward sweep's, flapnav.flight.navigation.ROLL_SPAN_WINGBEATS)
+TURN_WINGBEATS = 6
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,7 +71,7 @@ class BodyRates:
         gap_s: float = 0.0015,
         sustain_s: float = 0.002,
         calm_s: float = 0.5,
-        turn_wingbeats: int = 6,
+        turn_wingbeats: int = TURN_WINGBEATS,
     ) -> None:
         self._samples: deque[tuple[float, float, float, float]] = deque()
         self.history_s = history_s

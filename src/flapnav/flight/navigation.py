@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flapnav.flight.body import TURN_WINGBEATS
 from flapnav.flight.events import ClearanceEstimate, ClearanceState, CollisionEvent, Direction
 from flapnav.flight.wingbeat import HalfStroke, Wing
 
@@ -54,7 +55,7 @@ ONE_WING_ROLL_RAD_S = {HalfStroke.FORWARD: 0.7, HalfStroke.BACKWARD: 1.4}
 # the wingbeats after the touch over which its roll is read, per sweep: a touch in a
 # backward sweep rolls the body later (a loaded robot's up to the sixth wingbeat), and
 # over more wingbeats a forward sweep's walls met by both wings roll it as much
-ROLL_SPAN_WINGBEATS = {HalfStroke.FORWARD: 4, HalfStroke.BACKWARD: 6}
+ROLL_SPAN_WINGBEATS = {HalfStroke.FORWARD: 4, HalfStroke.BACKWARD: TURN_WINGBEATS}
 
 
 def roll_turn(turns: tuple[float, ...], step: float, sweep: HalfStroke) -> float:
