@@ -5,7 +5,8 @@ What they prove, open loop at the paper's 34 Hz unless said (seed 0, 40 wingbeat
 - Free flapping far from ground: the stroke amplitude (66°/75.5°/88° at 10/12/15 V) grows
   with voltage, both wings alike; the passive pitch rides its ±45° stops with a small
   overshoot; the lift is within ±30 % of Flappy's map 0.0165·(V − 2.51) N and exceeds the
-  robot's weight from 10 V up.
+  robot's weight from 10 V up. At 2 c̄ over the ground the stroke meets its stops at 13.5 V,
+  and more drive lifts no more (the loaded robot's envelope).
 - Resonance: sweeping the drive frequency 26 → 42 Hz at 12 V, the stroke velocity amplitude
   and the lift peak near 34 Hz and the current is lowest near 35-37 Hz.
 - Ground effect (12 V, clearance 1.5…6 c̄): lift peaks at 3.3 ± 0.3 c̄, wing drag bottoms at
@@ -61,6 +62,18 @@ def test_stroke_amplitude_and_lift_grow_with_voltage(stand_run) -> None:
     lifts = [s["lift_n"] for s in summaries]
     assert amplitudes == sorted(amplitudes) and lifts == sorted(lifts)
     assert amplitudes[2] < PARAMS.joints.stroke_limit_rad  # 15 V still inside the limits
+
+
+def test_near_the_ground_the_stroke_meets_its_stops_at_13_5_volts(stand_run) -> None:
+    # the flight envelope the README gives: in ground effect the wings meet less drag, so
+    # at 2 c̄ the stroke reaches its ±93° stops at 13.5 V and more drive lifts no more
+    stop = PARAMS.joints.stroke_limit_rad
+    at_stop, beyond = (stand_run(near(v, 2.0)).summary for v in (13.5, 14.5))
+    below = stand_run(near(12.5, 2.0)).summary
+    assert at_stop["stroke_amplitude_left_rad"] == pytest.approx(stop, abs=0.03)
+    assert below["stroke_amplitude_left_rad"] < stop - 0.06
+    assert beyond["lift_n"] < 1.01 * at_stop["lift_n"]
+    assert at_stop["lift_n"] > 1.06 * below["lift_n"]
 
 
 @pytest.mark.parametrize("voltage_v", VOLTAGES_V)
