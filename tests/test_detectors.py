@@ -346,6 +346,23 @@ def test_collision_events_carry_the_touch_once_the_gyro_covers_the_roll() -> Non
     assert released.roll_turns_rad_s is None
 
 
+def test_a_strike_confirmed_seconds_after_a_graze_still_finds_the_graze() -> None:
+    # a loaded robot's first graze can stay below the strike bounds for seconds: the first
+    # counted wingbeat 2.9 s after the touch, confirmed 1.5 s later, still looks back to it
+    event = CollisionEvent(5.4, Direction.FRONT, 1.5, HalfStroke.BACKWARD, 180, 3.9)
+    perception = Perception()
+    perception._gyro = True
+    perception._pending = [(event, 1 / 34)]
+    for k in range(5500):
+        _, roll, pitch, yaw = _touch_gyro(min(k, 1900))
+        if k > 1900:  # calm after the touch's disturbance: the ripple alone
+            yaw = 0.2 + 0.5 * math.sin(2.0 * math.pi * 34.0 * k * 0.001)
+        perception.body.add(k * 0.001, roll, pitch, yaw)
+    (released,) = perception._release(5.5)
+    assert released.touch_t_s == pytest.approx(1.0)
+    assert released.yaw_step_rad_s == pytest.approx(2.0, abs=0.5)
+
+
 def test_touches_while_the_drive_changes_sharply_are_judged_and_the_step_modelled() -> None:
     bounds = WallBounds.default()
     free = _free(bounds)

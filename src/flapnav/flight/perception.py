@@ -50,6 +50,11 @@ from flapnav.flight.reference import FlightReference
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats, WingbeatTracker, WingStats
 from flapnav.frames import SensorFrame
 
+# How long after its first counted wingbeat a collision event can be released: the strike
+# window (40 wingbeats, about 1.2 s; up to 1.6 s measured in the strike batteries) and the
+# hold after confirmation. The gyro is kept this long beyond the touch's look-back.
+RELEASE_AFTER_IMPACT_S = 2.0
+
 
 def split_of(wing: WingStats) -> float:
     """The wingbeat's split-cycle fraction σ from its half-stroke durations (0: equal)."""
@@ -83,7 +88,7 @@ class Perception:
         range_margin_v: float = 0.25,
         max_split: float = 0.03,
         settle_wingbeats: int = 4,
-        touch_lookback_s: float = 2.0,
+        touch_lookback_s: float = 3.0,
         touch_hold_s: float = 0.1,
     ) -> None:
         self.touch_lookback_s = touch_lookback_s
@@ -98,7 +103,7 @@ class Perception:
         self.bias_response = ground.bias_response
         self.ground = GroundDetector(ground)
         self.strikes = StrikeDetector(bounds, model=flight_model or FlightModel.default())
-        self.body = BodyRates()
+        self.body = BodyRates(history_s=touch_lookback_s + RELEASE_AFTER_IMPACT_S)
         self.gusts = GustDetector(bounds)
         self.strike_like_rise = strike_like_rise
         self.voltage_range_v = (
