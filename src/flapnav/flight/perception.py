@@ -50,10 +50,10 @@ from flapnav.flight.reference import FlightReference
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats, WingbeatTracker, WingStats
 from flapnav.frames import SensorFrame
 
-# How long after its first counted wingbeat a collision event can be released: the strike
-# window (40 wingbeats, about 1.2 s; up to 1.6 s measured in the strike batteries) and the
-# hold after confirmation. The gyro is kept this long beyond the touch's look-back.
-RELEASE_AFTER_IMPACT_S = 2.0
+# The longest a collision event is confirmed after its first counted wingbeat: the strike
+# window (40 wingbeats, about 1.2 s; up to 1.6 s measured in the strike batteries). The gyro
+# is kept for the touch's look-back, this and the hold after confirmation.
+CONFIRM_AFTER_IMPACT_S = 1.9
 
 
 def split_of(wing: WingStats) -> float:
@@ -103,7 +103,8 @@ class Perception:
         self.bias_response = ground.bias_response
         self.ground = GroundDetector(ground)
         self.strikes = StrikeDetector(bounds, model=flight_model or FlightModel.default())
-        self.body = BodyRates(history_s=touch_lookback_s + RELEASE_AFTER_IMPACT_S)
+        history_s = touch_lookback_s + CONFIRM_AFTER_IMPACT_S + touch_hold_s
+        self.body = BodyRates(history_s=history_s)
         self.gusts = GustDetector(bounds)
         self.strike_like_rise = strike_like_rise
         self.voltage_range_v = (
