@@ -20,7 +20,7 @@ import flapnav.flight
 from flapnav.experiments.trials import StandTrial, run_trials
 from flapnav.flight.body import BodyRates
 from flapnav.flight.calibration import GroundCalibration, WallBounds
-from flapnav.flight.collision import StrikeDetector, balance, struck_in_flight
+from flapnav.flight.collision import StrikeDetector, balance, strike_shaped, struck_in_flight
 from flapnav.flight.events import (
     ClearanceState,
     CollisionEvent,
@@ -240,9 +240,17 @@ def test_strikes_in_free_flight_gust_from_the_side_and_balance() -> None:
     assert balance(touch_left) > ONE_WING_BALANCE
     # a touch flown backward: the other half falls further; the mirrored wing allows it
     assert struck_in_flight(_rises(-1.1, 1.7, 2.1, -1.35), Wing.LEFT)
+    # a harder touch recoils harder: a robot carrying 7 g flown backward into a wall with
+    # both wings (its first touch, replayed), the other halves falling past -0.5
+    deep = _rises(1.89, -0.72, 2.0, -0.77)
+    assert all(struck_in_flight(deep, w, recoil=True) for w in Wing)
+    assert not struck_in_flight(deep, Wing.LEFT)  # on the stand: no recoil
+    low = _rises(0.9, -0.72, 0.95, -0.77)
+    assert not struck_in_flight(low, Wing.LEFT, recoil=True)  # below the bound
+    assert not strike_shaped(1.2, -0.72, recoil=True)  # too deep a fall for a rise this small
     # both wings lopsided the same way with a deep fall (a pitch input): no strike
     pitch = _rises(1.1, -1.4, 1.4, -1.4)
-    assert not struck_in_flight(pitch, Wing.LEFT) and not struck_in_flight(pitch, Wing.RIGHT)
+    assert not any(struck_in_flight(pitch, w, recoil=True) for w in Wing)
     # a gust from the side loads one wing and unloads the other on both halves
     gust = _rises(1.4, -0.06, -1.9, -0.35)
     assert not struck_in_flight(gust, Wing.LEFT)

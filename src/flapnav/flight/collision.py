@@ -28,9 +28,16 @@ clearance raises both halves alike (the reference follows the sensed clearance,
 :attr:`FreeReference.ground_ratio`, so leaving ground effect is no rise); a 1 m/s head or
 tail wind raises one half and lowers the other by about 0.3. So a wing counts as struck at
 level L (1 for a strike, less for "strike-like") only when its loaded half-stroke rises to
-L, exceeds the other's rise by ``LOPSIDED`` · L and the other is not below ``OTHER_RISE`` ·
-L (in ρ, where the stand's strikes give 0.3-1 for the difference and 0.8-2 for the other
-half, the noise about 0.04 on the stand and 0.15 in flight). For a strike, the other wing
+L, exceeds the other's rise by ``LOPSIDED`` · L and the other is not below ``OTHER_RISE``
+· L (in ρ, where the stand's strikes give 0.3-1 for the difference and 0.8-2 for the other
+half, the noise about 0.04 on the stand and 0.15 in flight). In free flight (with a gyro)
+the floor is ``OTHER_RISE`` times L or the loaded half's rise, whichever is larger: the
+recoil, and so the other half's fall, grows with the touch (a robot carrying 7 g, flown
+into a wall behind it with both wings, rose +1.6 to +2.0 in the loaded halves and fell −0.6
+to −1.05 in the others), while a pitch input loads both wings with the other half falling
+deeper than the loaded one rises. The stand holds the body: no recoil, the floor stays at
+``OTHER_RISE`` · L (a yaw input of σ = −0.15 at 9 V reads as a strike with the larger
+floor). For a strike, the other wing
 must not fall on both half-strokes (its larger rise at least ``OTHER_WING_FLOOR``): a wing
 that touches leaves the other wing at rest on the stand and rocks it up in one half-stroke
 in flight (in the touching wingbeat of 150 wall touches, never below 0), but a gust from the
@@ -92,30 +99,38 @@ from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 
 PAIRS = tuple((wing, sweep) for wing in Wing for sweep in HalfStroke)
 LOPSIDED = 0.2  # the loaded half-stroke's rise above the other's, per unit of level
-OTHER_RISE = -0.5  # the lowest the other half-stroke may go, per unit of level
+OTHER_RISE = -0.5  # the lowest the other half-stroke may go, per unit of level or rise
 OTHER_WING_FLOOR = -0.2  # the lowest the other wing's larger rise may be in a strike
 
 
-def strike_shaped(rise_forward: float, rise_backward: float, level: float = 1.0) -> bool:
-    """Whether one wing's half-stroke rises ρ are a strike's at ``level`` (module docstring)."""
+def strike_shaped(
+    rise_forward: float, rise_backward: float, level: float = 1.0, recoil: bool = False
+) -> bool:
+    """Whether one wing's half-stroke rises ρ are a strike's at ``level`` (module docstring;
+    ``recoil``: in free flight, where the other half's floor follows the loaded half's rise)."""
     top, other = max(rise_forward, rise_backward), min(rise_forward, rise_backward)
-    return top >= level and top - other >= LOPSIDED * level and other >= OTHER_RISE * level
+    floor = OTHER_RISE * (max(level, top) if recoil else level)
+    return top >= level and top - other >= LOPSIDED * level and other >= floor
 
 
 def struck_in_flight(
-    rises: dict[tuple[Wing, HalfStroke], float], wing: Wing, level: float = 1.0
+    rises: dict[tuple[Wing, HalfStroke], float],
+    wing: Wing,
+    level: float = 1.0,
+    recoil: bool = False,
 ) -> bool:
     """Whether ``wing`` counts as struck at ``level`` in this wingbeat (module docstring): a
     strike's shape with the other wing not falling on both halves, or, in flight, a touch of
     this wing alone: its loaded half at the level and lopsided, and the other wing rocked up
-    in the opposite half (then this wing's other half may fall as far as it does)."""
+    in the opposite half (then this wing's other half may fall as far as it does).
+    ``recoil``: the body is free (a gyro measured it), see :func:`strike_shaped`."""
     f, b = HalfStroke.FORWARD, HalfStroke.BACKWARD
     other = Wing.RIGHT if wing is Wing.LEFT else Wing.LEFT
     fwd, bwd = rises[wing, f], rises[wing, b]
     partner_fwd, partner_bwd = rises[other, f], rises[other, b]
     if max(partner_fwd, partner_bwd) < OTHER_WING_FLOOR * level:
         return False
-    if strike_shaped(fwd, bwd, level):
+    if strike_shaped(fwd, bwd, level, recoil):
         return True
     top, bottom = max(fwd, bwd), min(fwd, bwd)
     mirrored = (partner_bwd - partner_fwd) * (bwd - fwd) < 0.0
@@ -308,7 +323,7 @@ class StrikeDetector:
             if steady_apart:
                 continue
             fwd, bwd = rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD]
-            if struck_in_flight(rises, wing):
+            if struck_in_flight(rises, wing, recoil=rates is not None):
                 self._quiet[wing] = 0
                 if not self._active[wing]:  # an episode spends its hits
                     half = HalfStroke.FORWARD if fwd >= bwd else HalfStroke.BACKWARD
