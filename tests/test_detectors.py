@@ -227,6 +227,45 @@ def test_strike_confirmation_and_episodes() -> None:
     assert json_ok(events[0])
 
 
+STILL = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))  # the gyro's rates: a body not turning
+
+
+def _at_rise(bounds: WallBounds, rises: dict, volts=9.0) -> dict[tuple[Wing, HalfStroke], float]:
+    """Half-stroke currents at the given rises ρ (0 free, 1 at the strike bound)."""
+    currents = {}
+    for w in Wing:
+        for h in HalfStroke:
+            free = bounds.half(w, h).free_at_a(volts)
+            currents[w, h] = free + rises.get((w, h), 0.0) * (bounds.bound_a(w, h, volts) - free)
+    return currents
+
+
+def test_in_flight_a_gust_plateau_is_no_strike_and_a_touch_is() -> None:
+    """A gust lifts one half-stroke over ten wingbeats onto a plateau at the strike bound (as
+    the gust from behind on the right does at 9 V in examples/gusty-hover.toml): no strike in
+    flight, where the same wingbeats without the plateau rule confirm one; single-wingbeat
+    touches from calm flight, and a wing pressed far beyond its bound, still confirm."""
+    bounds = WallBounds.default()
+    lb, lf = (Wing.LEFT, HalfStroke.BACKWARD), (Wing.LEFT, HalfStroke.FORWARD)
+    ramp = [{lb: min(1.1, 0.1 * k), lf: 0.3} for k in range(40)]
+    gust = [{}] * 120 + ramp + [{}] * 10
+
+    def events(detector, pattern):
+        return [
+            e
+            for k, rises in enumerate(pattern)
+            for e in detector.update(_stats(k, _at_rise(bounds, rises), 9.0), STILL)
+        ]
+
+    assert not events(StrikeDetector(bounds), gust)
+    assert events(StrikeDetector(bounds, min_jump=-10.0), gust)  # without the rule: false
+    touch = {lb: 1.2, lf: -0.3}
+    touches = [{}] * 120 + [touch] + [{}] * 19 + [touch] + [{}] * 5
+    assert len(events(StrikeDetector(bounds), touches)) == 1
+    pressed = [{}] * 120 + [{lb: 2.5, lf: 0.8}] * 12
+    assert len(events(StrikeDetector(bounds), pressed)) == 1
+
+
 def _rises(lf, lb, rf, rb) -> dict[tuple[Wing, HalfStroke], float]:
     f, b = HalfStroke.FORWARD, HalfStroke.BACKWARD
     return {(Wing.LEFT, f): lf, (Wing.LEFT, b): lb, (Wing.RIGHT, f): rf, (Wing.RIGHT, b): rb}

@@ -159,6 +159,17 @@ def test_gust_world() -> None:
     assert abs(np.dot(*directions)) < 0.5
 
 
+def test_gusty_hover_example_blows_from_eight_sides_for_ten_minutes() -> None:
+    world = load_world(Path(__file__).parents[1] / "examples" / "gusty-hover.toml")
+    assert not world.boxes and world.floor
+    velocities = np.array([g.velocity_m_s for g in world.gusts])
+    assert np.linalg.norm(velocities, axis=1) == pytest.approx(np.ones(len(velocities)), abs=1e-4)
+    headings = np.degrees(np.arctan2(velocities[:, 1], velocities[:, 0])) % 360.0
+    assert sorted(set(np.round(headings).astype(int))) == list(range(0, 360, 45))
+    starts = [g.start_s for g in world.gusts]
+    assert starts[0] == 15.0 and 586.0 <= starts[-1] < 600.0 and len(starts) == 42
+
+
 def test_load_world_by_path_string(tmp_path: Path) -> None:
     path = _write(tmp_path, BASE)
     world = load_world(str(path))

@@ -63,6 +63,17 @@ the bias step; 50 open-floor flights and a 10-minute hover in 40 gusts gave no f
 in any of these, five gusty sorties over terrain five, where the detector before the model
 gave nine.)
 
+A touch is sudden, a gust is not (in flight, with a gyro): a wing counts as struck only
+when its loaded half-stroke rises at least ``min_jump`` above its median over the last
+``plateau_wingbeats`` judged wingbeats (a median below 0 counts as 0), or beyond
+``sustained_rise`` of its bound. A 1 m/s gust lifts a half-stroke's current over ten
+wingbeats or so onto a plateau of about 1 to 1.3 of the strike bound (at 9 V, where the
+bound lies 3 % above the free current), and only then crosses it; a wall touch lifts it in
+one wingbeat from calm flight, and a wing pressed on a wall goes far beyond the bound
+(2-3 with 7 g). In a 10-minute hover with 1 m/s gusts from eight sides
+(``examples/gusty-hover.toml``), the gust from behind on the right (the air moving +x +y)
+raised a false strike at four of its five gusts without this; none with it.
+
 Which wing touched, in flight (:func:`balance`): the touching wingbeat's (ρ_backward −
 ρ_forward) of the left wing minus that of the right. Each event carries the balance of its
 first counted wingbeat and, where a gyro measured it, the touch that began the strike: the
@@ -91,6 +102,8 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 from flapnav.flight.calibration import WallBounds
 from flapnav.flight.events import CollisionEvent, Direction
@@ -279,9 +292,16 @@ class StrikeDetector:
         baseline_limit: float = 0.15,
         freeze_rise: float = 0.5,
         max_differential_v: float = 0.9,
+        plateau_wingbeats: int = 6,
+        min_jump: float = 0.3,
+        sustained_rise: float = 1.5,
     ) -> None:
         self.bounds = bounds or WallBounds.default()
         self._max_differential = max_differential_v
+        self._min_jump = min_jump
+        self._sustained_rise = sustained_rise
+        # the rises of the last judged wingbeats: each half-stroke's plateau
+        self._judged: deque[dict[tuple[Wing, HalfStroke], float]] = deque(maxlen=plateau_wingbeats)
         self._apart = False
         self._previous: WingbeatStats | None = None
         self.reference = FreeReference(self.bounds, baseline_wingbeats, baseline_limit, model)
@@ -323,7 +343,9 @@ class StrikeDetector:
             if steady_apart:
                 continue
             fwd, bwd = rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD]
-            if struck_in_flight(rises, wing, recoil=rates is not None):
+            in_flight = rates is not None
+            sudden = not in_flight or self._sudden(rises, wing)
+            if sudden and struck_in_flight(rises, wing, recoil=in_flight):
                 self._quiet[wing] = 0
                 if not self._active[wing]:  # an episode spends its hits
                     half = HalfStroke.FORWARD if fwd >= bwd else HalfStroke.BACKWARD
@@ -334,10 +356,23 @@ class StrikeDetector:
                     self._active[wing] = False
             if not strike_shaped(fwd, bwd, self._freeze) and not self._active[wing]:
                 calm_wings.append(wing)
+        if not steady_apart:
+            self._judged.append(rises)
         if calm_wings:
             self.reference.adapt(stats, tuple(calm_wings), values)
         self._hits.append(Hit(stats.index, stats.t_s, balance(rises), struck) if struck else None)
         return self._confirmation(stats)
+
+    def _sudden(self, rises: dict[tuple[Wing, HalfStroke], float], wing: Wing) -> bool:
+        """Whether ``wing``'s loaded half-stroke rose suddenly, not onto a plateau (module
+        docstring): beyond ``sustained_rise``, or ``min_jump`` above its median over the
+        last judged wingbeats."""
+        top = max(rises[wing, h] for h in HalfStroke)
+        if top >= self._sustained_rise or not self._judged:
+            return True
+        half = max(HalfStroke, key=lambda h: rises[wing, h])
+        plateau = float(np.median([r[wing, half] for r in self._judged]))
+        return top - max(plateau, 0.0) >= self._min_jump
 
     def _confirmation(self, stats: WingbeatStats) -> list[CollisionEvent]:
         """An event once ``confirm_wingbeats`` wingbeats of the window held a hit, of any
