@@ -339,13 +339,13 @@ class StrikeDetector:
         was_apart = self._apart
         self._apart = abs(stats.left.amplitude_v - stats.right.amplitude_v) > self._max_differential
         steady_apart = self._apart and was_apart
+        in_flight = rates is not None
         for wing in Wing:
             if steady_apart:
                 continue
             fwd, bwd = rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD]
-            in_flight = rates is not None
-            sudden = not in_flight or self._sudden(rises, wing)
-            if sudden and struck_in_flight(rises, wing, recoil=in_flight):
+            struck_now = struck_in_flight(rises, wing, recoil=in_flight)
+            if struck_now and (not in_flight or self._sudden(wing, fwd, bwd)):
                 self._quiet[wing] = 0
                 if not self._active[wing]:  # an episode spends its hits
                     half = HalfStroke.FORWARD if fwd >= bwd else HalfStroke.BACKWARD
@@ -363,14 +363,14 @@ class StrikeDetector:
         self._hits.append(Hit(stats.index, stats.t_s, balance(rises), struck) if struck else None)
         return self._confirmation(stats)
 
-    def _sudden(self, rises: dict[tuple[Wing, HalfStroke], float], wing: Wing) -> bool:
-        """Whether ``wing``'s loaded half-stroke rose suddenly, not onto a plateau (module
-        docstring): beyond ``sustained_rise``, or ``min_jump`` above its median over the
-        last judged wingbeats."""
-        top = max(rises[wing, h] for h in HalfStroke)
+    def _sudden(self, wing: Wing, rise_forward: float, rise_backward: float) -> bool:
+        """Whether ``wing``'s loaded half-stroke (rises ρ given) rose suddenly, not onto a
+        plateau (module docstring): beyond ``sustained_rise``, or ``min_jump`` above its
+        median over the last judged wingbeats."""
+        top = max(rise_forward, rise_backward)
         if top >= self._sustained_rise or not self._judged:
             return True
-        half = max(HalfStroke, key=lambda h: rises[wing, h])
+        half = HalfStroke.FORWARD if rise_forward >= rise_backward else HalfStroke.BACKWARD
         plateau = float(np.median([r[wing, half] for r in self._judged]))
         return top - max(plateau, 0.0) >= self._min_jump
 
