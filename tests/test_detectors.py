@@ -232,12 +232,11 @@ STILL = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))  # the gyro's rates: a body not turni
 
 def _at_rise(bounds: WallBounds, rises: dict, volts=9.0) -> dict[tuple[Wing, HalfStroke], float]:
     """Half-stroke currents at the given rises ρ (0 free, 1 at the strike bound)."""
-    currents = {}
-    for w in Wing:
-        for h in HalfStroke:
-            free = bounds.half(w, h).free_at_a(volts)
-            currents[w, h] = free + rises.get((w, h), 0.0) * (bounds.bound_a(w, h, volts) - free)
-    return currents
+    free = _free(bounds, volts)
+    return {
+        pair: free[pair] + rises.get(pair, 0.0) * (bounds.bound_a(*pair, volts) - free[pair])
+        for pair in free
+    }
 
 
 def test_in_flight_a_gust_plateau_is_no_strike_and_a_touch_is() -> None:

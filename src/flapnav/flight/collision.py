@@ -344,12 +344,13 @@ class StrikeDetector:
             if steady_apart:
                 continue
             fwd, bwd = rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD]
+            half = HalfStroke.FORWARD if fwd >= bwd else HalfStroke.BACKWARD  # the one that rose
+            top = max(fwd, bwd)
             struck_now = struck_in_flight(rises, wing, recoil=in_flight)
-            if struck_now and (not in_flight or self._sudden(wing, fwd, bwd)):
+            if struck_now and (not in_flight or self._sudden(wing, half, top)):
                 self._quiet[wing] = 0
                 if not self._active[wing]:  # an episode spends its hits
-                    half = HalfStroke.FORWARD if fwd >= bwd else HalfStroke.BACKWARD
-                    struck[wing, self.bounds.half(wing, half).loaded_by] = (max(fwd, bwd), half)
+                    struck[wing, self.bounds.half(wing, half).loaded_by] = (top, half)
             else:
                 self._quiet[wing] += 1
                 if self._active[wing] and self._quiet[wing] >= self._clear:
@@ -363,14 +364,12 @@ class StrikeDetector:
         self._hits.append(Hit(stats.index, stats.t_s, balance(rises), struck) if struck else None)
         return self._confirmation(stats)
 
-    def _sudden(self, wing: Wing, rise_forward: float, rise_backward: float) -> bool:
-        """Whether ``wing``'s loaded half-stroke (rises ρ given) rose suddenly, not onto a
+    def _sudden(self, wing: Wing, half: HalfStroke, top: float) -> bool:
+        """Whether ``wing``'s loaded ``half`` (its rise ρ ``top``) rose suddenly, not onto a
         plateau (module docstring): beyond ``sustained_rise``, or ``min_jump`` above its
         median over the last judged wingbeats."""
-        top = max(rise_forward, rise_backward)
         if top >= self._sustained_rise or not self._judged:
             return True
-        half = HalfStroke.FORWARD if rise_forward >= rise_backward else HalfStroke.BACKWARD
         plateau = float(np.median([r[wing, half] for r in self._judged]))
         return top - max(plateau, 0.0) >= self._min_jump
 
