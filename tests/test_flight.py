@@ -183,3 +183,36 @@ def test_sensing_hover_finds_the_ground_from_the_currents(tmp_path):
     flight_map = json.loads((tmp_path / "map.json").read_text())
     assert flight_map["frame"] == "world" and flight_map["obstacles"] == []
     assert len(flight_map["terrain"]) == metrics["terrain_samples"]
+
+
+def _loaded_take_off(tmp_path, name):
+    """The first 3.5 s of a strike-battery flight carrying 7 g (seed 6008: at the old climb
+    of 0.05 m/s its landing ring tipped on the floor and it skidded sideways, rolled 1.1 rad)."""
+    from flapnav.experiments.strikes import battery_world, draw_approach
+    from flapnav.params import with_payload
+
+    seed = 6008
+    world = battery_world("front-left", draw_approach(np.random.default_rng(seed)))
+    options = FlightOptions(seed=seed, sense=True, figures=False, time_limit_s=3.5)
+    fly(world, tmp_path / name, options, with_payload(RobotParams(), 7e-3))
+    log = read_log(tmp_path / name / "log.parquet", ["roll_rad", "x_m", "y_m", "z_m"])
+    drift = np.hypot(log["x_m"] - log["x_m"][0], log["y_m"] - log["y_m"][0])
+    return float(np.abs(log["roll_rad"]).max()), float(drift.max()), float(log["z_m"].max())
+
+
+def test_a_loaded_robot_takes_off_without_tipping_over(tmp_path, monkeypatch):
+    roll, drift, top = _loaded_take_off(tmp_path, "decisive")
+    assert roll < 0.15 and drift < 0.05 and top > 0.06  # climbed out of ground effect
+    # the slow climb it replaced: the ring tips on the floor and the robot skids away
+    import dataclasses
+
+    from flapnav.experiments import flight
+
+    plan = flight.mission_plan
+    monkeypatch.setattr(
+        flight,
+        "mission_plan",
+        lambda world, options: dataclasses.replace(plan(world, options), climb_speed_m_s=0.05),
+    )
+    roll, drift, _ = _loaded_take_off(tmp_path, "slow")
+    assert roll > 0.5 and drift > 0.3

@@ -65,7 +65,12 @@ class MissionPlan:
     hover_s: float = 1.0  # hover after take-off (or ground search) before moving on
     final_hover_s: float = 0.0  # hover at the goal (hover missions: their duration)
     land: bool = True
-    climb_speed_m_s: float = 0.05
+    # the take-off climbs decisively: a slow climb leaves the landing ring on the floor
+    # while the thrust barely carries the weight, and a loaded robot then tips on the ring's
+    # edge and skids sideways (dynamic rollover; with 7 g, 8 of 40 take-offs rolled beyond
+    # 0.5 rad at 0.05 m/s and none at 0.10 m/s)
+    climb_speed_m_s: float = 0.10
+    descent_speed_m_s: float = 0.05  # the landing's
     goal_tolerance_m: float = 0.03
     max_lead_m: float = 0.05  # how far the route reference may run ahead of the robot
     sense_ground: bool = False
@@ -213,12 +218,12 @@ class Mission:
             # bound); the ground is reached when the robot rests at the believed height or
             # stops following the descending reference (the gear holds it up)
             rest_z = self.ground_z() + plan.rest_stroke_plane_m - plan.stroke_plane_offset_m
-            z = max(self._cruise_z() - plan.climb_speed_m_s * tau, rest_z - LAND_SEARCH_M)
+            z = max(self._cruise_z() - plan.descent_speed_m_s * tau, rest_z - LAND_SEARCH_M)
             held_up = position_m[2] - z >= HELD_UP_M
             given_up = z <= rest_z - LAND_SEARCH_M
             if position_m[2] <= rest_z + TOUCHDOWN_MARGIN_M or held_up or given_up:
                 self._enter(Phase.DONE, t_s)  # on the gear again: motors off
-            return self._reference(self._hold_xy, z, vz=-plan.climb_speed_m_s)
+            return self._reference(self._hold_xy, z, vz=-plan.descent_speed_m_s)
         return self._reference(self._hold_xy, float(position_m[2]) - 0.01)
 
     def _z_reference(self, dt: float) -> float:
