@@ -362,3 +362,29 @@ def test_a_reading_that_climbs_with_the_robot_cannot_carry_the_ground_up():
     for k in range(300):  # in place, the stroke plane rising 1 mm per wingbeat, "3.3 c̄" below
         follower.on_wingbeat(_reading(k / 34, 3.3), 0.07 + 0.001 * k, np.array([0.0, 0.0]))
     assert follower.ground_z <= 0.07 - 3.3 * CHORD + TerrainParams().max_step_m + 1e-9
+
+
+def test_a_route_that_folds_back_on_itself_is_flown_to_its_end():
+    # out and back twice: each leg passes over the last; with the first of the nearest route
+    # points, the reference stuck 5 cm past the first turn
+    legs = ((0.0, 0.0), (0.3, 0.0), (-0.3, 0.0), (0.3, 0.0), (-0.3, 0.0))
+    mission = Mission(plan(route_m=legs, hover_s=0.0))
+    t, position = 0.0, np.array([0.0, 0.0, 0.0215])
+    turns = []
+    for _ in range(20000):
+        ref = mission.update(t, position)
+        position = ref.position_m.copy()  # a robot that follows its reference exactly
+        turns.append(position[0])
+        t += 0.002
+        if mission.reached_goal:
+            break
+    assert mission.reached_goal and t < 30.0  # 2.1 m at 0.1 m/s after the take-off
+    x = np.array(turns)
+    assert x.max() > 0.29 and x.min() < -0.29
+    # x = 0.25 lies on every leg: 0.25, 0.35, 1.45 and 1.55 m along the route
+    point = np.array([0.25, 0.002])
+    assert mission.along_track_m(point) == pytest.approx(0.25)  # the first of the nearest
+    assert mission.along_track_m(point, 0.4) == pytest.approx(0.35)
+    assert mission.along_track_m(point, 1.0) == pytest.approx(1.45)
+    assert mission.along_track_m(point, 1.6) == pytest.approx(1.55)
+    assert mission.along_track_m(np.array([0.25, 0.2]), 1.6) == pytest.approx(1.55)

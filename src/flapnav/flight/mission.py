@@ -73,6 +73,11 @@ class MissionPlan:
     descent_speed_m_s: float = 0.05  # the landing's
     goal_tolerance_m: float = 0.03
     max_lead_m: float = 0.05  # how far the route reference may run ahead of the robot
+    # route points this much farther from the robot than the nearest count as near: of
+    # those, the one nearest along the route to the reference is the robot's (a route that
+    # folds back on itself passes the robot more than once: a leg already flown or one
+    # still to come lies as near)
+    track_tie_m: float = 0.01
     sense_ground: bool = False
     avoid_walls: bool = False
     terrain: TerrainParams = field(default_factory=TerrainParams)
@@ -240,7 +245,7 @@ class Mission:
         total = self._cumulative[-1]
         # the carrot leads the robot by at most max_lead_m: a robot held back (by a wall, a
         # gust) is not dragged toward a reference running away from it
-        lead_limit = self.along_track_m(position_m[:2]) + plan.max_lead_m
+        lead_limit = self.along_track_m(position_m[:2], self.progress_m) + plan.max_lead_m
         self.progress_m = min(total, self.progress_m + plan.cruise_speed_m_s * dt, lead_limit)
         self.progress_m = max(self.progress_m, 0.0)
         avoider.update_offset(dt, self.progress_m, self.progress_m >= total)
@@ -299,25 +304,31 @@ class Mission:
         """How long the mission has been over (0 while it is not)."""
         return t_s - self._t_phase if self.phase == Phase.DONE else 0.0
 
-    def along_track_m(self, xy: np.ndarray) -> float:
-        """Distance along the route of the route point nearest to ``xy``."""
-        best, along = math.inf, 0.0
-        for k, (a, b) in enumerate(itertools.pairwise(self._route)):
-            seg = b - a
-            length2 = float(seg @ seg)
-            t = 0.0 if length2 == 0 else min(1.0, max(0.0, float((xy - a) @ seg) / length2))
-            distance = float(np.linalg.norm(xy - (a + t * seg)))
-            if distance < best:
-                best, along = distance, self._cumulative[k] + t * math.sqrt(length2)
-        return along
+    def along_track_m(self, xy: np.ndarray, around_m: float | None = None) -> float:
+        """Distance along the route of the route point nearest to ``xy``; with ``around_m``,
+        of the route points within ``track_tie_m`` of the nearest distance, the one nearest
+        along the route to ``around_m``."""
+        points = route_points(self._route, xy)
+        best = min(distance for distance, _ in points)
+        if around_m is None:
+            return next(along for distance, along in points if distance == best)
+        near = [along for distance, along in points if distance <= best + self.plan.track_tie_m]
+        return min(near, key=lambda along: abs(along - around_m))
 
     @staticmethod
     def cross_track_m(route: np.ndarray, xy: np.ndarray) -> float:
         """Distance from a point to the nearest segment of a polyline."""
-        best = math.inf
-        for a, b in itertools.pairwise(route):
-            seg = b - a
-            length2 = float(seg @ seg)
-            t = 0.0 if length2 == 0 else min(1.0, max(0.0, float((xy - a) @ seg) / length2))
-            best = min(best, float(np.linalg.norm(xy - (a + t * seg))))
-        return best
+        return min(distance for distance, _ in route_points(route, xy))
+
+
+def route_points(route: np.ndarray, xy: np.ndarray) -> list[tuple[float, float]]:
+    """Per segment of the polyline ``route``, (distance from ``xy``, distance along the
+    route) of the segment's point nearest to ``xy``."""
+    points, start = [], 0.0
+    for a, b in itertools.pairwise(route):
+        seg = b - a
+        length = float(np.linalg.norm(seg))
+        t = 0.0 if length == 0.0 else min(1.0, max(0.0, float((xy - a) @ seg) / length**2))
+        points.append((float(np.linalg.norm(xy - (a + t * seg))), start + t * length))
+        start += length
+    return points
