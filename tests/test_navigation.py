@@ -15,6 +15,7 @@ from flapnav.flight.navigation import (
     TerrainFollower,
     TerrainParams,
     WallAvoider,
+    one_wing_roll_rad_s,
     resolve_direction,
     roll_turn,
 )
@@ -149,6 +150,9 @@ def touched(direction, balance, step, roll):
         (0.0, -2.0, 1.5, -1.0, Direction.BACK_LEFT),  # flown backward: the step's sense turns
         (0.0, 2.0, -1.5, -1.0, Direction.BACK_RIGHT),
         (0.0, 2.0, -0.9, -1.0, Direction.BACK),  # a backward sweep's touch rolls the body more
+        (0.0, 3.0, -0.9, -1.0, Direction.BACK_RIGHT),  # unless its yaw step was strong
+        (0.0, -3.0, 0.7, -1.0, Direction.BACK),
+        (3.0, 3.0, -0.6, 1.0, Direction.FRONT),  # forward, a strong step alone says nothing
         (3.0, 0.0, 0.0, -1.0, Direction.BACK),  # the gyro saw no step
     ],
 )
@@ -157,6 +161,13 @@ def test_the_touch_says_one_wing_by_its_roll_and_which_by_its_yaw_step(
 ):
     event = touched(Direction.FRONT_LEFT, balance, step, roll)
     assert resolve_direction(event, np.array([travel, 0.0])) is expected
+
+
+def test_after_a_strong_yaw_step_a_backward_sweep_needs_less_roll_for_one_wing():
+    f, b = HalfStroke.FORWARD, HalfStroke.BACKWARD
+    assert one_wing_roll_rad_s(b, 2.0) == 1.4
+    assert one_wing_roll_rad_s(b, -3.0) == 0.8
+    assert one_wing_roll_rad_s(f, 3.0) == 0.7  # forward the step's size says nothing
 
 
 def test_the_roll_is_read_over_four_wingbeats_in_a_forward_sweep_and_six_in_a_backward():

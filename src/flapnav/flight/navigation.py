@@ -52,10 +52,28 @@ ONE_WING_BALANCE = 1.9  # |balance| from which a strike in flight was one wing's
 # |roll after the touch| from which it was one wing's, per sweep: a touch in a backward
 # sweep rolls the body more, that of one wing and that of a wall met by both alike
 ONE_WING_ROLL_RAD_S = {HalfStroke.FORWARD: 0.7, HalfStroke.BACKWARD: 1.4}
+# a wall across the route met by both wings in a backward sweep steps the yaw little (the
+# other wing's touch takes back what the leading one's gave: at most 2.02 rad/s in the 50
+# such battery flights with a step, 0-7 g), a touch of one wing by its whole push (1.2-9
+# rad/s in 168, 109 of them beyond 2.5): from a step of STRONG_STEP_RAD_S a backward
+# sweep's roll of STRONG_STEP_ROLL_RAD_S says one wing (with 7 g, two touches of one wing
+# rolled the body only 0.9 and 1.3 rad/s). Forward, walls met by both wings stepped the yaw
+# by up to 3.8 rad/s: the step's size says nothing there.
+STRONG_STEP_RAD_S = 2.5
+STRONG_STEP_ROLL_RAD_S = 0.8
 # the wingbeats after the touch over which its roll is read, per sweep: a touch in a
 # backward sweep rolls the body later (a loaded robot's up to the sixth wingbeat), and
 # over more wingbeats a forward sweep's walls met by both wings roll it as much
 ROLL_SPAN_WINGBEATS = {HalfStroke.FORWARD: 4, HalfStroke.BACKWARD: TURN_WINGBEATS}
+
+
+def one_wing_roll_rad_s(sweep: HalfStroke, step: float) -> float:
+    """The roll after a touch in ``sweep`` with a yaw ``step`` from which it was one wing's:
+    ``ONE_WING_ROLL_RAD_S``, less after a strong step in a backward sweep (see
+    ``STRONG_STEP_RAD_S``)."""
+    if sweep is HalfStroke.BACKWARD and abs(step) >= STRONG_STEP_RAD_S:
+        return STRONG_STEP_ROLL_RAD_S
+    return ONE_WING_ROLL_RAD_S[sweep]
 
 
 def roll_turn(turns: tuple[float, ...], step: float, sweep: HalfStroke) -> float:
@@ -83,9 +101,11 @@ def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
     BodyRates.touch`): the yaw rate's first step goes toward the struck wing's side in the
     sweep's sense s (+1 forward, −1 backward), so the left wing when s · step > 0. One wing
     alone when the roll that followed (:func:`roll_turn`: over the two wingbeats where it
-    is strongest) is at least the sweep's ``ONE_WING_ROLL_RAD_S`` and of the sign opposite
-    to the step's; both wings otherwise (a wall across the route steps the yaw too, as one
-    wing leads, but rolls the body less, or either way), and when no step was seen.
+    is strongest) is at least :func:`one_wing_roll_rad_s` (the sweep's
+    ``ONE_WING_ROLL_RAD_S``, less after a strong step in a backward sweep) and of the sign
+    opposite to the step's; both wings otherwise (a wall across the route steps the
+    yaw too, as one wing leads, but less, and rolls the body less, or either way), and when
+    no step was seen.
     Without a gyro the balance decides alone: one wing from ±``ONE_WING_BALANCE``. On a leg
     along body y, or with neither, the sensed direction stands."""
     along = float(travel[0])
@@ -96,7 +116,8 @@ def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
     step, turns, balance = event.yaw_step_rad_s, event.roll_turns_rad_s, event.balance
     if step is not None and turns is not None:
         roll = roll_turn(turns, step, sweep)
-        if abs(roll) >= ONE_WING_ROLL_RAD_S[sweep] and roll * step < 0.0:
+        needed = one_wing_roll_rad_s(sweep, step)
+        if abs(roll) >= needed and roll * step < 0.0:
             wings = frozenset((Wing.LEFT if sense * step > 0.0 else Wing.RIGHT,))
         else:
             wings = frozenset(Wing)
