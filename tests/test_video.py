@@ -73,7 +73,12 @@ def test_a_tiny_video_renders(run_dir: Path, tmp_path: Path) -> None:
     _backend_or_skip()
     import imageio.v2 as imageio
 
-    strike = {"t": 0.1, "x": 0.02, "y": 0.0, "z": 0.05, "direction": "front"}
+    # the strike marker 2 cm ahead of the robot at the snapshot, at its height (the camera
+    # follows the robot)
+    log = read_log(run_dir / "log.parquet", ["t_s", "x_m", "y_m", "z_m"])
+    k = int(np.searchsorted(log["t_s"], 1.0))
+    x, y, z = (float(log[c][k]) for c in ("x_m", "y_m", "z_m"))
+    strike = {"t": 0.1, "x": x + 0.02, "y": y, "z": z, "direction": "front"}
     flight_map = {"terrain": [[0.0, 0.0, 0.0]], "obstacles": [strike]}
     out = tmp_path / "tiny.mp4"
     result = render_video(
