@@ -2,6 +2,7 @@
 hover, routes, disturbances, stop conditions). Numeric bounds are the project's
 acceptance numbers; each flight takes a few seconds of wall time."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -204,8 +205,6 @@ def test_a_loaded_robot_takes_off_without_tipping_over(tmp_path, monkeypatch):
     roll, drift, top = _loaded_take_off(tmp_path, "decisive")
     assert roll < 0.15 and drift < 0.05 and top > 0.06  # climbed out of ground effect
     # the slow climb it replaced: the ring tips on the floor and the robot skids away
-    import dataclasses
-
     from flapnav.experiments import flight
 
     plan = flight.mission_plan
