@@ -318,7 +318,7 @@ class Mission:
     @staticmethod
     def cross_track_m(route: np.ndarray, xy: np.ndarray) -> float:
         """Distance from a point to the nearest segment of a polyline."""
-        return min(distance for distance, _ in route_points(route, xy))
+        return min(route_points(route, xy))[0]
 
 
 def route_points(route: np.ndarray, xy: np.ndarray) -> list[tuple[float, float]]:

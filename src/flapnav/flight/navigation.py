@@ -116,8 +116,7 @@ def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
     step, turns, balance = event.yaw_step_rad_s, event.roll_turns_rad_s, event.balance
     if step is not None and turns is not None:
         roll = roll_turn(turns, step, sweep)
-        needed = one_wing_roll_rad_s(sweep, step)
-        if abs(roll) >= needed and roll * step < 0.0:
+        if abs(roll) >= one_wing_roll_rad_s(sweep, step) and roll * step < 0.0:
             wings = frozenset((Wing.LEFT if sense * step > 0.0 else Wing.RIGHT,))
         else:
             wings = frozenset(Wing)
