@@ -300,8 +300,9 @@ def test_strikes_in_free_flight_gust_from_the_side_and_balance() -> None:
 def _touch_gyro(k: int) -> tuple[float, float, float, float]:
     """Gyro sample k (1 kHz) of a flight touched at 1.0 s: a wingbeat-period ripple of the
     yaw rate, with a one-sample noise spike of 3 rad/s at 0.7 s, then a step of +2 rad/s,
-    a larger rebound swinging both ways, and a roll that departs +0.6 rad/s for 30 ms and
-    then -1.5 rad/s from 60 to 120 ms; a step of -2.5 rad/s at 1.3 s, in the same
+    a larger rebound swinging both ways, a roll that departs +0.6 rad/s for 30 ms and
+    then -1.5 rad/s from 60 to 120 ms, and a pitch that departs +2 rad/s from 40 to 100 ms;
+    a step of -2.5 rad/s at 1.3 s, in the same
     disturbance, and a new touch's step of +2 rad/s at 2.0 s, after the body was calm."""
     t = k * 0.001
     yaw = 0.2 + 0.5 * math.sin(2.0 * math.pi * 34.0 * t) + (3.0 if k == 700 else 0.0)
@@ -312,7 +313,8 @@ def _touch_gyro(k: int) -> tuple[float, float, float, float]:
     if 1.3 <= t < 1.35:
         yaw -= 2.5
     roll = 0.1 + (0.6 if 1.0 <= t < 1.03 else 0.0) - (1.5 if 1.06 <= t < 1.12 else 0.0)
-    return t, roll, 0.5, yaw
+    pitch = 0.5 + (2.0 if 1.04 <= t < 1.1 else 0.0)
+    return t, roll, pitch, yaw
 
 
 def test_body_rates_and_the_touch_from_the_gyro() -> None:
@@ -342,6 +344,9 @@ def test_body_rates_and_the_touch_from_the_gyro() -> None:
     ]
     assert touch.roll_turns_rad_s == pytest.approx(expected, abs=0.03)
     assert min(touch.roll_turns_rad_s) == pytest.approx(-1.5 * 0.0576 / 0.0588, abs=0.03)
+    # the pitch over the same windows: at most 1.63 rad/s (48 ms of the pulse in one)
+    pitched = [2.0 * overlap(s, 0.04, 0.1) / (2 * wingbeat) for s in starts]
+    assert touch.pitch_turns_rad_s == pytest.approx(pitched, abs=0.03)
     # a window that starts after the first steps finds the later one; the touch of a later
     # disturbance is its own first step, after the calm; a window in the calm finds none
     assert body.touch(1.15, 1.4, 1.0 / 34.0).yaw_step_rad_s < -1.5
@@ -349,6 +354,7 @@ def test_body_rates_and_the_touch_from_the_gyro() -> None:
     assert body.touch(0.5, 2.1, 1.0 / 34.0).t_s == pytest.approx(2.0)
     quiet = body.touch(0.3, 0.9, 1.0 / 34.0)
     assert quiet.t_s is None and quiet.yaw_step_rad_s == 0.0 and quiet.roll_turns_rad_s == ()
+    assert quiet.pitch_turns_rad_s == ()
 
 
 def test_collision_events_carry_the_touch_once_the_gyro_covers_the_roll() -> None:
@@ -369,6 +375,7 @@ def test_collision_events_carry_the_touch_once_the_gyro_covers_the_roll() -> Non
     assert entry["touch_t"] == pytest.approx(1.0)
     assert entry["yaw_step_rad_s"] == pytest.approx(2.0, abs=0.5)
     assert min(entry["roll_turns_rad_s"]) < -0.4
+    assert max(entry["pitch_turns_rad_s"]) == pytest.approx(2.0 * 0.048 / 0.0588, abs=0.05)
     # an event confirmed later in the same disturbance looks back to the same first step;
     # one after the body was calm again, to its own
     fed = round(1000 * covered) + 1
@@ -389,7 +396,7 @@ def test_collision_events_carry_the_touch_once_the_gyro_covers_the_roll() -> Non
     perception._pending = [(event, 1 / 34)]
     (released,) = perception._release(1.12)
     assert released.touch_t_s is None and released.yaw_step_rad_s is None
-    assert released.roll_turns_rad_s is None
+    assert released.roll_turns_rad_s is None and released.pitch_turns_rad_s is None
 
 
 def test_a_strike_confirmed_seconds_after_a_graze_still_finds_the_graze() -> None:

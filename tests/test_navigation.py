@@ -16,6 +16,7 @@ from flapnav.flight.navigation import (
     TerrainParams,
     WallAvoider,
     one_wing_roll_rad_s,
+    pitch_turn,
     resolve_direction,
     roll_turn,
 )
@@ -133,10 +134,21 @@ def test_a_strike_in_flight_takes_its_sweep_from_the_travel_and_its_wing_from_th
     assert resolve_direction(strike(Direction.BACK_LEFT), forward) is Direction.BACK_LEFT
 
 
-def touched(direction, balance, step, roll):
-    """An event whose touch rolled the body by ``roll`` over its second window."""
+def touched(direction, balance, step, roll, pitch=0.0):
+    """An event whose touch rolled the body by ``roll`` over its second window and pitched
+    it by ``pitch`` over its third."""
     return CollisionEvent(
-        5.0, direction, 1.5, HalfStroke.FORWARD, 10, 4.9, balance, 4.7, step, (0.0, roll, 0.0)
+        5.0,
+        direction,
+        1.5,
+        HalfStroke.FORWARD,
+        10,
+        4.9,
+        balance,
+        4.7,
+        step,
+        (0.0, roll, 0.0),
+        (0.3, -0.2, pitch, 0.0),
     )
 
 
@@ -160,6 +172,28 @@ def test_the_touch_says_one_wing_by_its_roll_and_which_by_its_yaw_step(
     balance, step, roll, travel, expected
 ):
     event = touched(Direction.FRONT_LEFT, balance, step, roll)
+    assert resolve_direction(event, np.array([travel, 0.0])) is expected
+
+
+@pytest.mark.parametrize(
+    ("step", "roll", "pitch", "travel", "expected"),
+    [
+        # a wall ahead met by both wings with a small step: a roll of one wing's size, but
+        # the body pitched the more (a 7 g battery flight: roll 1.03, pitch 2.17 rad/s)
+        (1.44, -1.03, 2.17, 1.0, Direction.FRONT),
+        (1.44, -1.03, -2.17, 1.0, Direction.FRONT),  # either way
+        (1.44, -1.09, 1.28, 1.0, Direction.FRONT_LEFT),  # one wing: 0.85 of the pitch
+        (1.44, -2.5, 5.0, 1.0, Direction.FRONT_LEFT),  # from 2 rad/s the roll alone says it
+        (-1.3, 1.42, 2.47, -1.0, Direction.BACK),  # backward alike
+        (-1.65, 1.62, 2.24, -1.0, Direction.BACK),  # 0.72 of the pitch
+        (-1.3, 1.5, 1.8, -1.0, Direction.BACK_LEFT),
+    ],
+)
+def test_a_touch_that_pitched_the_body_more_than_it_rolled_it_was_both_wings(
+    step, roll, pitch, travel, expected
+):
+    event = touched(Direction.FRONT_RIGHT, 0.0, step, roll, pitch)
+    assert pitch_turn(event.pitch_turns_rad_s) == pytest.approx(abs(pitch))
     assert resolve_direction(event, np.array([travel, 0.0])) is expected
 
 

@@ -12,6 +12,7 @@ import json
 import pytest
 
 from flapnav.cli import main
+from flapnav.experiments.sense import replay
 from flapnav.experiments.strikes import (
     APPROACH_M,
     DIRECTIONS,
@@ -22,7 +23,17 @@ from flapnav.experiments.strikes import (
     fly_direction,
     summarise,
 )
+from flapnav.flight.calibration import GroundCalibration, WallBounds
+from flapnav.flight.events import CollisionEvent
 from flapnav.flight.mission import Phase
+from flapnav.flight.navigation import (
+    ONE_WING_ROLL_PER_PITCH,
+    ONE_WING_ROLL_RAD_S,
+    pitch_turn,
+    roll_turn,
+)
+from flapnav.flight.wingbeat import HalfStroke
+from flapnav.recorded import read_recording
 from flapnav.world import surface_height_below
 
 
@@ -108,6 +119,22 @@ def test_a_payload_flies_the_battery_at_a_higher_drive(tmp_path):
     assert (tmp_path / "front-4g-0" / "log.parquet").exists()
     assert row.struck == "front"
     assert summarise([row])["per_payload"]["4"]["drive_v"] == row.drive_v
+
+
+def test_a_loaded_robot_reads_a_wall_ahead_as_both_wings_by_the_pitch_it_gave(tmp_path):
+    # a 7 g battery flight (base seed 3209) whose head-on touch rolled the body as much as a
+    # touch of one wing does: read by the roll alone, it was one wing's
+    row = fly_direction("front", 1, str(tmp_path), False, 7.0, seed=2385424567503638458)
+    assert row.struck == "front" and row.sensed == "front"
+    recording = read_recording(tmp_path / "front-7g-1" / "log.parquet")
+    perception = replay(recording, GroundCalibration.default(), WallBounds.default())
+    first = next(e for e in perception.events if isinstance(e, CollisionEvent))
+    step = first.yaw_step_rad_s
+    roll = roll_turn(first.roll_turns_rad_s, step, HalfStroke.FORWARD)
+    pitch = pitch_turn(first.pitch_turns_rad_s)
+    # flown here: roll 0.97 rad/s against the step, pitch 2.41 rad/s
+    assert roll * step < 0.0 and abs(roll) >= ONE_WING_ROLL_RAD_S[HalfStroke.FORWARD]
+    assert pitch > 1.5 and abs(roll) < ONE_WING_ROLL_PER_PITCH * pitch
 
 
 @pytest.mark.parametrize(

@@ -18,7 +18,9 @@ forward sweep and rises after one in a backward sweep), within a few wingbeats: 
 forward sweep's touch mostly over the first two, after a backward sweep's over the third
 and fourth (a loaded robot's a wingbeat or two later still), and often turning back after,
 so the roll is read per two-wingbeat window (:attr:`Touch.roll_turns_rad_s`); a wall met by
-both wings steps the yaw too (one wing leads) but rolls it little.
+both wings steps the yaw too (one wing leads) but rolls it little. Either touch pitches the
+body (the wings meet the wall above the centre of mass), a wall met by both wings with the
+push of both: the pitch is read over the same windows (:attr:`Touch.pitch_turns_rad_s`).
 The touch is the first step from calm flight: often the first touches are grazes whose
 currents stay below the strike bounds, and the first wingbeat that counts toward a strike
 comes a few wingbeats, or a second or more, later, when the body is already swinging; and
@@ -46,13 +48,15 @@ TURN_WINGBEATS = 6
 class Touch:
     """The start of a touch as the gyro saw it (:meth:`BodyRates.touch`): ``t_s`` the first
     yaw-rate step (None: no step in the window), ``yaw_step_rad_s`` its size, sign kept
-    (0 without a step), and ``roll_turns_rad_s`` the roll that followed: its departures
+    (0 without a step), ``roll_turns_rad_s`` the roll that followed: its departures
     over the two-wingbeat windows that start at the step and one, two, ... wingbeats after
-    it (:meth:`BodyRates._roll_turns`; empty without a step)."""
+    it (:meth:`BodyRates._turns`; empty without a step), and ``pitch_turns_rad_s`` the
+    pitch's over the same windows."""
 
     t_s: float | None
     yaw_step_rad_s: float
     roll_turns_rad_s: tuple[float, ...]
+    pitch_turns_rad_s: tuple[float, ...] = ()
 
 
 class BodyRates:
@@ -117,7 +121,7 @@ class BodyRates:
         """The touch that began the disturbance going on at ``t_hi_s``: the first yaw-rate
         step with onset in [t_lo_s, t_hi_s) (from the first sample with a full baseline
         behind it, where the samples begin later) after the last calm of ``calm_s`` or more
-        in that window, its size and the roll that followed it (:meth:`_roll_turns`, over
+        in that window, its size and the roll and pitch that followed it (:meth:`_turns`, over
         what the samples cover of :meth:`turn_s`; ``wingbeat_s``: the wingbeat period).
         None without samples in the window."""
         lead = self.gap_s + max(self.baseline_s, wingbeat_s)
@@ -126,7 +130,7 @@ class BodyRates:
         if not rows:
             return None
         data = np.array(rows)
-        t, roll, yaw = data[:, 0], data[:, 1], data[:, 3]
+        t, roll, pitch, yaw = data[:, 0], data[:, 1], data[:, 2], data[:, 3]
         begin = np.searchsorted(t, t - self.gap_s - self.baseline_s)
         end = np.searchsorted(t, t - self.gap_s)
         count = end - begin
@@ -141,22 +145,28 @@ class BodyRates:
             return Touch(None, 0.0, ()) if candidate.any() else None
         k = int(steps[0])
         step = float(yaw[k] - baseline[k])
-        return Touch(float(t[k]), step, self._roll_turns(t, roll, float(t[k]), wingbeat_s))
+        onset = float(t[k])
+        return Touch(
+            onset,
+            step,
+            self._turns(t, roll, onset, wingbeat_s),
+            self._turns(t, pitch, onset, wingbeat_s),
+        )
 
-    def _roll_turns(
-        self, t: np.ndarray, roll: np.ndarray, onset_s: float, wingbeat_s: float
+    def _turns(
+        self, t: np.ndarray, rate: np.ndarray, onset_s: float, wingbeat_s: float
     ) -> tuple[float, ...]:
-        """The roll after a touch at ``onset_s``: per two-wingbeat window within
-        :meth:`turn_s`, slid by a wingbeat, the roll rate's mean less its mean over the
-        wingbeat before the step's gap (whole wingbeats: the wingbeat's ripple cancels). A
-        touch rolls the body at once or some wingbeats later, and the roll often turns back
-        after, so that its mean over all of :meth:`turn_s` fades. Only the windows the
+        """The turn about one axis after a touch at ``onset_s``: per two-wingbeat window
+        within :meth:`turn_s`, slid by a wingbeat, the ``rate``'s mean less its mean over
+        the wingbeat before the step's gap (whole wingbeats: the wingbeat's ripple cancels).
+        A touch rolls the body at once or some wingbeats later, and the roll often turns
+        back after, so that its mean over all of :meth:`turn_s` fades. Only the windows the
         samples reach."""
-        before = roll[(t >= onset_s - self.gap_s - wingbeat_s) & (t < onset_s - self.gap_s)]
+        before = rate[(t >= onset_s - self.gap_s - wingbeat_s) & (t < onset_s - self.gap_s)]
         turns = []
         for i in range(self.turn_wingbeats - 1 if before.size else 0):
             start = onset_s + i * wingbeat_s
-            inside = roll[(t >= start) & (t < start + 2.0 * wingbeat_s)]
+            inside = rate[(t >= start) & (t < start + 2.0 * wingbeat_s)]
             if not inside.size:
                 break
             turns.append(float(inside.mean() - before.mean()))

@@ -88,8 +88,9 @@ class CollisionEvent:
     (:func:`~flapnav.flight.navigation.resolve_direction`); where a gyro measured it, the
     touch that began the strike (:meth:`~flapnav.flight.body.BodyRates.touch`):
     ``touch_t_s`` its first yaw-rate step (None: no step), ``yaw_step_rad_s`` that step and
-    ``roll_turns_rad_s`` the roll that followed (:attr:`~flapnav.flight.body.Touch.
-    roll_turns_rad_s`; 0 and empty without a step, None without a gyro)."""
+    ``roll_turns_rad_s`` and ``pitch_turns_rad_s`` the roll and pitch that followed
+    (:attr:`~flapnav.flight.body.Touch.roll_turns_rad_s`; 0 and empty without a step, None
+    without a gyro)."""
 
     t_s: float
     direction: Direction
@@ -101,6 +102,7 @@ class CollisionEvent:
     touch_t_s: float | None = None
     yaw_step_rad_s: float | None = None
     roll_turns_rad_s: tuple[float, ...] | None = None
+    pitch_turns_rad_s: tuple[float, ...] | None = None
 
     kind = EventKind.COLLISION
 
@@ -173,6 +175,10 @@ def _round(value: float | None, digits: int = 6) -> float | None:
     return None if value is None else round(float(value), digits)
 
 
+def _turns_json(turns: tuple[float, ...] | None) -> list[float | None] | None:
+    return None if turns is None else [_round(turn, 3) for turn in turns]
+
+
 def event_json(event: Event) -> dict[str, Any]:
     """The ``events.json`` entry for one event."""
     base: dict[str, Any] = {"t": round(event.t_s, 6), "kind": event.kind.value}
@@ -185,9 +191,8 @@ def event_json(event: Event) -> dict[str, Any]:
             balance=_round(event.balance, 3),
             touch_t=_round(event.touch_t_s, 4),
             yaw_step_rad_s=_round(event.yaw_step_rad_s, 3),
-            roll_turns_rad_s=None
-            if event.roll_turns_rad_s is None
-            else [_round(turn, 3) for turn in event.roll_turns_rad_s],
+            roll_turns_rad_s=_turns_json(event.roll_turns_rad_s),
+            pitch_turns_rad_s=_turns_json(event.pitch_turns_rad_s),
             wingbeat=event.wingbeat,
         )
     elif isinstance(event, GroundEvent):

@@ -61,6 +61,16 @@ ONE_WING_ROLL_RAD_S = {HalfStroke.FORWARD: 0.7, HalfStroke.BACKWARD: 1.4}
 # by up to 3.8 rad/s: the step's size says nothing there.
 STRONG_STEP_RAD_S = 2.5
 STRONG_STEP_ROLL_RAD_S = 0.8
+# a wall met by both wings pushes the body back with both, above its centre of mass: it
+# pitches the body the more, a touch of one wing rolls it the more, for the same push. Below
+# RATIO_ROLL_RAD_S of roll (where both kinds roll the body alike: 0.7-1.4 rad/s ahead, with
+# a small yaw step; walls met by both wings, most with 7 g, rolled the body 0.96-1.36 rad/s
+# and pitched it 1.75-2.68 rad/s) a roll says one wing only from ONE_WING_ROLL_PER_PITCH of
+# the pitch: the walls met by both wings that rolled the body as much as one wing rolled
+# 0.40-0.72 of their pitch, one-wing touches 0.85 and more (1,140 battery flights of 0-7 g,
+# both sweeps)
+RATIO_ROLL_RAD_S = 2.0
+ONE_WING_ROLL_PER_PITCH = 0.75
 # the wingbeats after the touch over which its roll is read, per sweep: a touch in a
 # backward sweep rolls the body later (a loaded robot's up to the sixth wingbeat), and
 # over more wingbeats a forward sweep's walls met by both wings roll it as much
@@ -84,6 +94,22 @@ def roll_turn(turns: tuple[float, ...], step: float, sweep: HalfStroke) -> float
     return max(within, key=lambda turn: -math.copysign(1.0, step) * turn, default=0.0)
 
 
+def pitch_turn(turns: tuple[float, ...] | None) -> float:
+    """The pitch after a touch: the largest departure, either way, of its two-wingbeat
+    windows (:attr:`~flapnav.flight.body.Touch.pitch_turns_rad_s`; 0 without windows)."""
+    return max((abs(turn) for turn in turns or ()), default=0.0)
+
+
+def one_wing_touch(roll: float, step: float, pitch: float, sweep: HalfStroke) -> bool:
+    """Whether a touch with yaw ``step`` that rolled (:func:`roll_turn`) and pitched
+    (:func:`pitch_turn`) the body so was one wing's: a roll against the step's sign of at
+    least :func:`one_wing_roll_rad_s`, and, below ``RATIO_ROLL_RAD_S``, at least
+    ``ONE_WING_ROLL_PER_PITCH`` of the pitch."""
+    if roll * step >= 0.0 or abs(roll) < one_wing_roll_rad_s(sweep, step):
+        return False
+    return abs(roll) >= RATIO_ROLL_RAD_S or abs(roll) >= ONE_WING_ROLL_PER_PITCH * pitch
+
+
 def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
     """The direction of a strike in flight: the sweep from the route's travel, the wing(s)
     from the touch the gyro saw (or, without a gyro, from the strike's balance).
@@ -102,10 +128,11 @@ def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
     sweep's sense s (+1 forward, −1 backward), so the left wing when s · step > 0. One wing
     alone when the roll that followed (:func:`roll_turn`: over the two wingbeats where it
     is strongest) is at least :func:`one_wing_roll_rad_s` (the sweep's
-    ``ONE_WING_ROLL_RAD_S``, less after a strong step in a backward sweep) and of the sign
-    opposite to the step's; both wings otherwise (a wall across the route steps the
-    yaw too, as one wing leads, but less, and rolls the body less, or either way), and when
-    no step was seen.
+    ``ONE_WING_ROLL_RAD_S``, less after a strong step in a backward sweep), of the sign
+    opposite to the step's and, unless it is large, a share of the pitch
+    (:func:`one_wing_touch`); both wings otherwise (a wall across the route steps the
+    yaw too, as one wing leads, but less, and rolls the body less, or either way, and
+    pitches it more), and when no step was seen.
     Without a gyro the balance decides alone: one wing from ±``ONE_WING_BALANCE``. On a leg
     along body y, or with neither, the sensed direction stands."""
     along = float(travel[0])
@@ -116,7 +143,7 @@ def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
     step, turns, balance = event.yaw_step_rad_s, event.roll_turns_rad_s, event.balance
     if step is not None and turns is not None:
         roll = roll_turn(turns, step, sweep)
-        if abs(roll) >= one_wing_roll_rad_s(sweep, step) and roll * step < 0.0:
+        if one_wing_touch(roll, step, pitch_turn(event.pitch_turns_rad_s), sweep):
             wings = frozenset((Wing.LEFT if sense * step > 0.0 else Wing.RIGHT,))
         else:
             wings = frozenset(Wing)

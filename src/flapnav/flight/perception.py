@@ -275,4 +275,5 @@ class Perception:
             touch_t_s=touch.t_s,
             yaw_step_rad_s=touch.yaw_step_rad_s,
             roll_turns_rad_s=touch.roll_turns_rad_s,
+            pitch_turns_rad_s=touch.pitch_turns_rad_s,
         )
