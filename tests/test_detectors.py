@@ -285,7 +285,10 @@ def test_strikes_in_free_flight_gust_from_the_side_and_balance() -> None:
     assert not struck_in_flight(deep, Wing.LEFT)  # on the stand: no recoil
     low = _rises(0.9, -0.72, 0.95, -0.77)
     assert not struck_in_flight(low, Wing.LEFT, recoil=True)  # below the bound
-    assert not strike_shaped(1.2, -0.72, recoil=True)  # too deep a fall for a rise this small
+    assert not strike_shaped(1.2, -0.9, recoil=True)  # too deep a fall for a rise this small
+    # the same robot's later touches of that wall fell to -0.6 of the rise (replayed)
+    assert struck_in_flight(_rises(1.68, -1.01, -0.04, -0.51), Wing.LEFT, recoil=True)
+    assert not strike_shaped(1.68, -1.2, recoil=True)
     # both wings lopsided the same way with a deep fall (a pitch input): no strike
     pitch = _rises(1.1, -1.4, 1.4, -1.4)
     assert not any(struck_in_flight(pitch, w, recoil=True) for w in Wing)

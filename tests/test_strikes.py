@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
+from dataclasses import replace
 
 import pytest
 
@@ -24,6 +25,7 @@ from flapnav.experiments.strikes import (
     summarise,
 )
 from flapnav.flight.calibration import GroundCalibration, WallBounds
+from flapnav.flight.config import FlightParams, ModelParams
 from flapnav.flight.events import CollisionEvent
 from flapnav.flight.mission import Phase
 from flapnav.flight.navigation import (
@@ -32,6 +34,7 @@ from flapnav.flight.navigation import (
     pitch_turn,
     roll_turn,
 )
+from flapnav.flight.waveform import AMPLITUDE_RANGE_V, DIFFERENTIAL_RANGE_V
 from flapnav.flight.wingbeat import HalfStroke
 from flapnav.recorded import read_recording
 from flapnav.world import surface_height_below
@@ -135,6 +138,30 @@ def test_a_loaded_robot_reads_a_wall_ahead_as_both_wings_by_the_pitch_it_gave(tm
     # flown here: roll 0.97 rad/s against the step, pitch 2.41 rad/s
     assert roll * step < 0.0 and abs(roll) >= ONE_WING_ROLL_RAD_S[HalfStroke.FORWARD]
     assert pitch > 1.5 and abs(roll) < ONE_WING_ROLL_PER_PITCH * pitch
+
+
+def test_a_loaded_robot_touched_on_one_wing_keeps_its_attitude_and_senses_the_wall(tmp_path):
+    # a 7 g battery flight (base seed 3223) whose right wing touched the wall: the roll
+    # command asked that wing for more than its stroke's stops allow
+    seed = 4462872693627520429
+    row = fly_direction("front-right", 0, str(tmp_path / "held"), False, 7.0, seed=seed)
+    held = json.loads((tmp_path / "held" / "front-right-7g-0" / "metrics.json").read_text())
+    assert row.sensed == "front-right" and held["status"] == "time_limit"
+    assert held["max_roll_pitch_deg"] < 40.0
+    # with the collective first, the stroke stayed on its stop, the robot rolled away from
+    # the wall before the touch was confirmed and crashed coming back
+    never = replace(ModelParams(), stroke_stop_v=AMPLITUDE_RANGE_V[1] + DIFFERENTIAL_RANGE_V[1])
+    row = fly_direction(
+        "front-right",
+        0,
+        str(tmp_path / "lost"),
+        False,
+        7.0,
+        seed=seed,
+        flight_params=FlightParams(model=never),
+    )
+    lost = json.loads((tmp_path / "lost" / "front-right-7g-0" / "metrics.json").read_text())
+    assert row.sensed is None and lost["status"] == "crashed"
 
 
 @pytest.mark.parametrize(

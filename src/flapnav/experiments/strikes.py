@@ -45,6 +45,7 @@ from flapnav import __version__
 from flapnav.argtypes import positive
 from flapnav.experiments.executor import Task, run_tasks
 from flapnav.experiments.flight import FlightOptions, fly
+from flapnav.flight.config import FlightParams
 from flapnav.flight.events import Direction
 from flapnav.flight.mission import Phase
 from flapnav.logs import read_log, write_json_atomic
@@ -161,16 +162,18 @@ def fly_direction(
     payload_g: float = 0.0,
     *,
     seed: int,
+    flight_params: FlightParams | None = None,
 ) -> StrikeRow:
     """Flight ``index`` of a direction (a task: ``seed`` is the flight's), carrying
-    ``payload_g``. The approach is drawn from the seed's first child (the flight itself
-    draws from the seed)."""
+    ``payload_g``, with the flight software's ``flight_params`` (the defaults without).
+    The approach is drawn from the seed's first child (the flight itself draws from the
+    seed)."""
     name = f"{direction}-{index}" if payload_g == 0.0 else f"{direction}-{payload_g:g}g-{index}"
     folder = Path(out_dir) / name
     approach = draw_approach(np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0]))
     options = FlightOptions(seed=seed, sense=True, randomize=randomize, figures=False)
     world = battery_world(direction, approach)
-    fly(world, folder, options, with_payload(RobotParams(), 1e-3 * payload_g))
+    fly(world, folder, options, with_payload(RobotParams(), 1e-3 * payload_g), flight_params)
     columns = ["t_s", "contact_wing_left", "contact_wing_right", "stroke_left_rad", "phase"]
     log = read_log(
         folder / "log.parquet",

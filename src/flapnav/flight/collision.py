@@ -31,11 +31,12 @@ level L (1 for a strike, less for "strike-like") only when its loaded half-strok
 L, exceeds the other's rise by ``LOPSIDED`` · L and the other is not below ``OTHER_RISE``
 · L (in ρ, where the stand's strikes give 0.3-1 for the difference and 0.8-2 for the other
 half, the noise about 0.04 on the stand and 0.15 in flight). In free flight (with a gyro)
-the floor is ``OTHER_RISE`` times L or the loaded half's rise, whichever is larger: the
+the floor is ``RECOIL_RISE`` times L or the loaded half's rise, whichever is larger: the
 recoil, and so the other half's fall, grows with the touch (a robot carrying 7 g, flown
 into a wall behind it with both wings, rose +1.6 to +2.0 in the loaded halves and fell −0.6
-to −1.05 in the others), while a pitch input loads both wings with the other half falling
-deeper than the loaded one rises. The stand holds the body: no recoil, the floor stays at
+to −1.14 in the others, down to −0.69 of the rise: with a floor of −0.5 of it, walls
+touched ten times in five seconds went unconfirmed), while a pitch input loads both wings
+with the other half falling deeper than the loaded one rises. The stand holds the body: no recoil, the floor stays at
 ``OTHER_RISE`` · L (a yaw input of σ = −0.15 at 9 V reads as a strike with the larger
 floor). For a strike, the other wing
 must not fall on both half-strokes (its larger rise at least ``OTHER_WING_FLOOR``): a wing
@@ -112,7 +113,10 @@ from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 
 PAIRS = tuple((wing, sweep) for wing in Wing for sweep in HalfStroke)
 LOPSIDED = 0.2  # the loaded half-stroke's rise above the other's, per unit of level
-OTHER_RISE = -0.5  # the lowest the other half-stroke may go, per unit of level or rise
+OTHER_RISE = -0.5  # the lowest the other half-stroke may go, per unit of level
+# in free flight, per unit of the loaded half's rise where that is larger than the level: a
+# robot carrying 7 g flown into a wall behind it with both wings fell to -0.69 of the rise
+RECOIL_RISE = -0.7
 OTHER_WING_FLOOR = -0.2  # the lowest the other wing's larger rise may be in a strike
 
 
@@ -122,7 +126,7 @@ def strike_shaped(
     """Whether one wing's half-stroke rises ρ are a strike's at ``level`` (module docstring;
     ``recoil``: in free flight, where the other half's floor follows the loaded half's rise)."""
     top, other = max(rise_forward, rise_backward), min(rise_forward, rise_backward)
-    floor = OTHER_RISE * (max(level, top) if recoil else level)
+    floor = RECOIL_RISE * max(level, top) if recoil else OTHER_RISE * level
     return top >= level and top - other >= LOPSIDED * level and other >= floor
 
 

@@ -27,6 +27,9 @@ class ModelParams:
     yaw_torque_n_m_per_split: float = -3.7e-3  # K_ψ: per unit of σ
     flap_frequency_hz: float = 34.0
     gravity_m_s2: float = 9.81
+    # the wing drive from which the stroke meets its stops and more drive lifts no more
+    # (the simulated stand: 13.5 V at 2 c̄ over the ground, 15 V at 3.3 c̄; `flapnav stand`)
+    stroke_stop_v: float = 14.0
 
 
 @dataclass(frozen=True)

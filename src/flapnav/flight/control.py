@@ -14,12 +14,23 @@ position and velocity error plus the reference's feed-forward). With V = ½m·s�
 the adaptation θ̂̇ = Proj(Γ·Φ·s) cancels the parameter-error term and the linear and robust
 terms make V̇ ≤ −k·s² + ε (Yao's ARC): the robust term alone guarantees the transient and
 final accuracy with the parameters anywhere in their bounds.
+
+Attitude before thrust (``attitude_first``, in flight but not at take-off or landing): a
+wing driven beyond ``stroke_stop_v`` has its stroke on the stops and lifts no more, so a
+roll command that asks one wing for more than that, on top of the collective, would be
+lost. The collective gives way instead: V_s ≤ stroke_stop_v − |δV|. A robot carrying 7 g
+flies at 12.3-13 V; after a touch of one wing the differential rose to 1.7 V while the
+collective rose to 14 V, one stroke stayed on its stop for two seconds, the body rolled
+0.45 rad and the robot swung a metre sideways, back into the wall, and over (three of 90
+battery flights; with this, all three held and sensed the wall). At take-off the
+ground holds the robot: there the collective must win (capped, a loaded robot could not
+climb out of ground effect).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numba
 import numpy as np
@@ -324,6 +335,7 @@ class AdaptiveRobustController:
         self._out = np.zeros(4)
         self.adapting = True
         self.adapting_altitude = True
+        self.attitude_first = False
 
     @property
     def state(self) -> ControlState:
@@ -373,4 +385,9 @@ class AdaptiveRobustController:
             self._out,
         )
         o = self._out
-        return WingKinematics(o[0], o[1], o[2], o[3]).clipped()
+        kinematics = WingKinematics(o[0], o[1], o[2], o[3]).clipped()
+        # attitude before thrust: no wing driven beyond the stroke's stops (module docstring)
+        most_v = self.params.model.stroke_stop_v - abs(kinematics.differential_v)
+        if self.attitude_first and kinematics.amplitude_v > most_v:
+            kinematics = replace(kinematics, amplitude_v=max(most_v, 0.0))
+        return kinematics

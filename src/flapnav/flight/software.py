@@ -112,6 +112,7 @@ class FlightSoftware:
             else:
                 # no altitude adaptation while the ground carries part of the weight
                 self.controller.adapting_altitude = phase not in (Phase.TAKEOFF, Phase.LAND)
+                self.controller.attitude_first = self.controller.adapting_altitude
                 self.kinematics = self.controller.update(
                     self.reference, x[0:3], x[3:6], x[6:10], self.omega_body
                 )
