@@ -125,17 +125,17 @@ def test_a_payload_flies_the_battery_at_a_higher_drive(tmp_path):
 
 
 def test_a_loaded_robot_reads_a_wall_ahead_as_both_wings_by_the_pitch_it_gave(tmp_path):
-    # a 7 g battery flight (base seed 3209) whose head-on touch rolled the body as much as a
+    # a 7 g battery flight (base seed 3223) whose head-on touch rolled the body as much as a
     # touch of one wing does: read by the roll alone, it was one wing's
-    row = fly_direction("front", 1, str(tmp_path), False, 7.0, seed=2385424567503638458)
+    row = fly_direction("front", 3, str(tmp_path), False, 7.0, seed=2488406258652702142)
     assert row.struck == "front" and row.sensed == "front"
-    recording = read_recording(tmp_path / "front-7g-1" / "log.parquet")
+    recording = read_recording(tmp_path / "front-7g-3" / "log.parquet")
     perception = replay(recording, GroundCalibration.default(), WallBounds.default())
     first = next(e for e in perception.events if isinstance(e, CollisionEvent))
     step = first.yaw_step_rad_s
     roll = roll_turn(first.roll_turns_rad_s, step, HalfStroke.FORWARD)
     pitch = pitch_turn(first.pitch_turns_rad_s)
-    # flown here: roll 0.97 rad/s against the step, pitch 2.41 rad/s
+    # flown here: roll 1.25 rad/s against the step, pitch 3.0 rad/s
     assert roll * step < 0.0 and abs(roll) >= ONE_WING_ROLL_RAD_S[HalfStroke.FORWARD]
     assert pitch > 1.5 and abs(roll) < ONE_WING_ROLL_PER_PITCH * pitch
 

@@ -36,10 +36,10 @@ recoil, and so the other half's fall, grows with the touch (a robot carrying 7 g
 into a wall behind it with both wings, rose +1.6 to +2.0 in the loaded halves and fell −0.6
 to −1.14 in the others, down to −0.69 of the rise: with a floor of −0.5 of it, walls
 touched ten times in five seconds went unconfirmed), while a pitch input loads both wings
-with the other half falling deeper than the loaded one rises. The stand holds the body: no recoil, the floor stays at
-``OTHER_RISE`` · L (a yaw input of σ = −0.15 at 9 V reads as a strike with the larger
-floor). For a strike, the other wing
-must not fall on both half-strokes (its larger rise at least ``OTHER_WING_FLOOR``): a wing
+with the other half falling deeper than the loaded one rises. The stand holds the body:
+no recoil, the floor stays at ``OTHER_RISE`` · L (a yaw input of σ = −0.15 at 9 V reads as
+a strike with the larger floor). For a strike, the other wing must not fall on both
+half-strokes (its larger rise at least ``OTHER_WING_FLOOR``): a wing
 that touches leaves the other wing at rest on the stand and rocks it up in one half-stroke
 in flight (in the touching wingbeat of 150 wall touches, never below 0), but a gust from the
 side that loads one wing unloads the other (ρ −0.3 to −2 on both halves). A touch of one
