@@ -110,9 +110,11 @@ class FlightSoftware:
             if self.mission.motors_off:
                 self.kinematics = WingKinematics(0.0)
             else:
-                # no altitude adaptation while the ground carries part of the weight
-                self.controller.adapting_altitude = phase not in (Phase.TAKEOFF, Phase.LAND)
-                self.controller.attitude_first = self.controller.adapting_altitude
+                # no altitude adaptation while the ground carries part of the weight, and
+                # thrust before attitude there (control.py)
+                airborne = phase not in (Phase.TAKEOFF, Phase.LAND)
+                self.controller.adapting_altitude = airborne
+                self.controller.attitude_first = airborne
                 self.kinematics = self.controller.update(
                     self.reference, x[0:3], x[3:6], x[6:10], self.omega_body
                 )
