@@ -305,8 +305,8 @@ def _touch_gyro(k: int) -> tuple[float, float, float, float]:
     yaw rate, with a one-sample noise spike of 3 rad/s at 0.7 s, then a step of +2 rad/s,
     a larger rebound swinging both ways, a roll that departs +0.6 rad/s for 30 ms and
     then -1.5 rad/s from 60 to 120 ms, and a pitch that departs +2 rad/s from 40 to 100 ms;
-    a step of -2.5 rad/s at 1.3 s, in the same
-    disturbance, and a new touch's step of +2 rad/s at 2.0 s, after the body was calm."""
+    a step of -2.5 rad/s at 1.3 s, in the same disturbance, and a new touch's step of
+    +2 rad/s at 2.0 s, after the body was calm."""
     t = k * 0.001
     yaw = 0.2 + 0.5 * math.sin(2.0 * math.pi * 34.0 * t) + (3.0 if k == 700 else 0.0)
     if 1.0 <= t < 1.01 or 2.0 <= t < 2.05:
