@@ -309,9 +309,9 @@ class Mission:
         of the route points within ``track_tie_m`` of the nearest distance, the one nearest
         along the route to ``around_m``."""
         points = route_points(self._route, xy)
+        best, along_nearest = min(points)
         if around_m is None:
-            return min(points)[1]
-        best = min(points)[0]
+            return along_nearest
         near = [along for distance, along in points if distance <= best + self.plan.track_tie_m]
         return min(near, key=lambda along: abs(along - around_m))
 
