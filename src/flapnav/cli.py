@@ -1,33 +1,70 @@
 """The ``flapnav`` command line.
 
-Bad input (world or parameter files, CLI arguments) ends with one line on stderr naming the
-file, the key and the reason, exit status 2, and nothing written.
+Exit status: 0 done (a flight: reached its goal); 1 a flight that ended otherwise (crashed,
+time limit, diverged, ...; its run folder is complete); 2 bad input (one line on stderr naming
+the file or argument and the reason, nothing written); 128 + N stopped by signal N (SIGINT
+130, SIGTERM 143, SIGHUP 129), with every finished piece on disk and the unfinished one marked
+``interrupted``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from flapnav.argtypes import positive
+import flapnav
+from flapnav.argtypes import duration_s, in_range, seed
 from flapnav.config import ConfigError
+from flapnav.stopping import StopSignals, exit_code
 
+EXIT_FLIGHT_FAILED = 1
 EXIT_BAD_INPUT = 2
 
 
+class HelpFormatter(argparse.HelpFormatter):
+    """Help text that ends with the option's default, where it has a meaningful one."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if (
+            "%(default)" not in text
+            and "(default" not in text
+            and action.option_strings
+            and not any(default is no for no in (None, False, argparse.SUPPRESS))
+            and not isinstance(default, list)
+        ):
+            text += " (default %(default)s)"
+        return text
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str) -> None:  # one line, exit 2, no usage dump
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
+def add_out_dir(parser: argparse.ArgumentParser, what: str, **kwargs) -> None:
+    """``--out DIR``: the command's output folder (checked before any work starts)."""
+    kwargs.setdefault("required", True)
+    parser.add_argument("--out", type=Path, metavar="DIR", help=what, **kwargs)
+
+
 def _add_params(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--params", type=Path, help="TOML file overriding robot parameters (see params.py)"
+        "--params",
+        type=Path,
+        metavar="FILE",
+        help="TOML file overriding robot parameters (tables mirror flapnav/params.py)",
     )
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--seed", type=seed, default=0, help="random seed")
 
 
 def _cmd_stand(args: argparse.Namespace) -> int:
@@ -55,23 +92,26 @@ def _cmd_stand(args: argparse.Namespace) -> int:
 
 def _cmd_export(args: argparse.Namespace) -> int:
     from flapnav.params import load_params
+    from flapnav.rundir import check_output_file
     from flapnav.sim.model import build_mjcf
     from flapnav.world import load_world
 
     params = load_params(args.params)
     world = load_world(args.world)
+    out = check_output_file(args.out)
     xml = build_mjcf(params, world)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_name(args.out.name + ".tmp")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp")
     tmp.write_text(xml)
-    tmp.replace(args.out)
+    tmp.replace(out)
     print(f"wrote {args.out} ({world.name}, physics step {params.sim.physics_dt_s:g} s)")
     return 0
 
 
 def _cmd_fly(args: argparse.Namespace) -> int:
-    from flapnav.experiments.flight import FlightOptions, fly
+    from flapnav.experiments.flight import FlightOptions, Status, fly
     from flapnav.params import load_params
+    from flapnav.rundir import check_output_dir
     from flapnav.world import load_world
 
     params = load_params(args.params)
@@ -82,8 +122,13 @@ def _cmd_fly(args: argparse.Namespace) -> int:
         world = load_world(args.world)
         hover = None
     out = args.out or Path("runs") / f"{world.name}-seed{args.seed}"
+    check_output_dir(out, "flights" if args.flights > 1 else "flight")
     options = FlightOptions(
-        seed=args.seed, hover_s=hover, randomize=args.randomize, sense=not args.no_sensing
+        seed=args.seed,
+        hover_s=hover,
+        randomize=args.randomize,
+        sense=not args.no_sensing,
+        progress=sys.stderr.isatty(),
     )
     if args.flights > 1:
         from flapnav.experiments.flight import fly_many
@@ -91,13 +136,16 @@ def _cmd_fly(args: argparse.Namespace) -> int:
         results = fly_many(world, out, args.flights, options, params)
         statuses = ", ".join(r.status.value for r in results)
         print(f"{world.name}: {args.flights} flights ({statuses}); merged map in {out}")
-        return 0
+        done = all(r.status == Status.REACHED_GOAL for r in results)
+        return 0 if done else EXIT_FLIGHT_FAILED
     result = fly(world, out, options, params)
     m = result.metrics
     print(
         f"{world.name}: {m['status']} after {m['flight_time_s']:.1f} s "
         f"({m['real_time_factor']:.1f}x real time); run folder {out}"
     )
+    if result.status == Status.INTERRUPTED:
+        return EXIT_FLIGHT_FAILED
     if args.video:
         from flapnav.experiments.video import render_video
 
@@ -106,7 +154,7 @@ def _cmd_fly(args: argparse.Namespace) -> int:
             f"wrote {video.path}: {video.frames} frames, {video.width}x{video.height} "
             f"({video.backend})"
         )
-    return 0
+    return 0 if result.status == Status.REACHED_GOAL else EXIT_FLIGHT_FAILED
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -125,39 +173,71 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="flapnav", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"flapnav {flapnav.__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
+    from flapnav.params import MotorParams
     from flapnav.sim.rig import WALL_SIDES
 
+    drive_limit_v = MotorParams().driver_limit_v
     p = sub.add_parser("stand", help="the robot on the force/torque test stand")
-    p.add_argument("--clearance-chords", type=positive(float), default=3.3)
+    p.add_argument(
+        "--clearance-chords",
+        type=in_range(float, 0.0, 100.0, "mean chords"),
+        default=3.3,
+        help="stroke plane above the ground, in mean chords",
+    )
     p.add_argument("--far", action="store_true", help="no ground at all (far field)")
-    p.add_argument("--voltage", type=positive(float), default=12.0, help="drive amplitude, V")
-    p.add_argument("--wingbeats", type=positive(int), default=60)
-    p.add_argument("--frequency-hz", type=positive(float), default=None)
-    p.add_argument("--wall-side", choices=WALL_SIDES, default=None)
-    p.add_argument("--wall-distance-m", type=positive(float), default=None)
-    p.add_argument("--out", type=Path, required=True)
+    p.add_argument(
+        "--voltage",
+        type=in_range(float, 0.0, drive_limit_v, "V (the driver's limit)"),
+        default=12.0,
+        help="drive amplitude, V",
+    )
+    p.add_argument(
+        "--wingbeats", type=in_range(int, 1, 100_000), default=60, help="wingbeats to record"
+    )
+    p.add_argument(
+        "--frequency-hz",
+        type=in_range(float, 0.0, 200.0, "Hz"),
+        default=None,
+        help="flapping frequency, Hz (default: the robot's nominal)",
+    )
+    p.add_argument("--wall-side", choices=WALL_SIDES, default=None, help="put a wall on this side")
+    p.add_argument(
+        "--wall-distance-m",
+        type=in_range(float, 0.0, 1.0, "m"),
+        default=None,
+        help="distance from the stroke axis to the wall, m (with --wall-side)",
+    )
+    add_out_dir(p, "output folder: stand.csv, summary.json, stand_wingbeat.png")
     _add_params(p)
     p.set_defaults(run=_cmd_stand)
 
     p = sub.add_parser("export-mjcf", help="write the MuJoCo model a flight in WORLD uses")
     p.add_argument("world", help="built-in scenario name or world TOML path")
-    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--out", type=Path, required=True, metavar="FILE", help="MJCF file to write")
     _add_params(p)
     p.set_defaults(run=_cmd_export)
 
     p = sub.add_parser("fly", help="fly a world and leave its run folder")
     p.add_argument("world", help="built-in scenario (hover, terrain, ...) or a world TOML path")
-    p.add_argument("--duration", type=positive(float), default=None, help="hover for S seconds")
+    p.add_argument(
+        "--duration", type=duration_s, default=None, help="hover mission of S seconds at the start"
+    )
     p.add_argument("--randomize", action="store_true", help="randomise the robot (masses, ...)")
-    p.add_argument("--flights", type=positive(int), default=1, help="flights merged in one map")
+    p.add_argument(
+        "--flights",
+        type=in_range(int, 0, 100),
+        default=1,
+        help="flights in one world (seeds N, N+1, ...), merged in one map",
+    )
     p.add_argument(
         "--no-sensing",
         action="store_true",
         help="route following only: altitude from the start height, no wall avoidance",
     )
-    p.add_argument("--out", type=Path, default=None, help="run folder (default runs/NAME-seedN)")
+    add_out_dir(p, "run folder (default runs/NAME-seedN)", default=None, required=False)
     p.add_argument(
         "--video", action="store_true", help="render the flight to RUN_DIR/flight.mp4 afterwards"
     )
@@ -165,12 +245,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_cmd_fly)
 
     p = sub.add_parser("bench", help="simulation cost against bare MuJoCo stepping")
-    p.add_argument("--world", default="hover")
-    p.add_argument("--seconds", type=positive(float), default=10.0, help="simulated time")
-    p.add_argument("--repeats", type=positive(int), default=3)
+    p.add_argument("--world", default="hover", help="built-in scenario or world TOML path")
+    p.add_argument(
+        "--seconds", type=in_range(float, 0.0, 600.0, "s"), default=10.0, help="simulated time, s"
+    )
+    p.add_argument(
+        "--repeats", type=in_range(int, 0, 100), default=3, help="timed runs (the best counts)"
+    )
     p.add_argument(
         "--sweep-trials",
-        type=int,
+        type=in_range(int, -1, 1000),
         default=None,
         help="trials of the sweep-throughput run (default 4 per core; 0 skips it)",
     )
@@ -201,14 +285,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as stop:  # argparse: --help (0) or a bad argument (2)
         return int(stop.code or 0)
-    try:
-        return args.run(args)
-    except ConfigError as err:
-        print(f"flapnav: error: {err}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("flapnav: interrupted", file=sys.stderr)
-        return 130
+    with StopSignals() as stop:
+        try:
+            code = args.run(args)
+        except ConfigError as err:
+            print(f"flapnav: error: {err}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except KeyboardInterrupt:
+            stop.signum = stop.signum or signal.SIGINT
+    if stop.signum is not None:
+        print(f"flapnav: stopped by {signal.Signals(stop.signum).name}", file=sys.stderr)
+        return exit_code(stop.signum)
+    return code
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ WHOLE_FILE = "-"
 """The key reported when the whole file is at fault (unreadable, bad TOML syntax)."""
 
 
-class ConfigError(Exception):
+class ConfigError(ValueError):
     """A problem in an input file: ``str(err)`` is ``"{file}: {key}: {reason}"``."""
 
     def __init__(self, file: str, key: str, reason: str) -> None:

@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from flapnav import __version__
-from flapnav.argtypes import positive
+from flapnav.argtypes import positive, seed
 from flapnav.config import ConfigError
 from flapnav.experiments.executor import Task, run_tasks
 from flapnav.flight.calibration import (
@@ -56,6 +56,7 @@ from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatTracker
 from flapnav.frames import MotorCommand
 from flapnav.logs import write_json_atomic
 from flapnav.params import RobotParams
+from flapnav.rundir import check_output_dir, claim_output_dir
 from flapnav.sim.kernel import COL
 from flapnav.sim.rig import StandConfig, stand_plant
 
@@ -318,7 +319,7 @@ def calibrate_ground(
     points = [p for p in measured if p.bias_v == 0.0]
     biased = [p for p in measured if p.bias_v != 0.0]
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    claim_output_dir(out, "ground calibration")
     _write_csv(
         out / "ground_sweep.csv",
         GROUND_SWEEP_COLUMNS,
@@ -538,7 +539,7 @@ def calibrate_wall(
         source=source,
     )
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    claim_output_dir(out, "wall calibration")
     _write_csv(out / "wall_calibration.csv", WALL_COLUMNS, rows)
     bounds.save(out / "wall_bounds.json")
     figures.wall_calibration(rows, bounds, out / "wall_calibration.png")
@@ -569,6 +570,7 @@ def _cmd_ground(args: argparse.Namespace) -> int:
 
     _two_voltages(args.voltages)
     params = load_params(args.params)
+    check_output_dir(args.out, "ground calibration")
     sweep = calibrate_ground(
         args.out, args.workers, args.seed, voltages_v=args.voltages, params=params
     )
@@ -592,6 +594,7 @@ def _cmd_wall(args: argparse.Namespace) -> int:
 
     _two_voltages(args.voltages)
     params = load_params(args.params)
+    check_output_dir(args.out, "wall calibration")
     wall = calibrate_wall(
         args.out, args.workers, args.seed, voltages_v=args.voltages, params=params
     )
@@ -615,11 +618,13 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
         ("wall", _cmd_wall, "wall strikes: four single-wing scenarios at 3.3 c̄"),
     ):
         q = which.add_parser(name, help=text)
-        q.add_argument("--out", type=Path, required=True)
+        q.add_argument(
+            "--out", type=Path, required=True, metavar="DIR", help="output folder of the fit"
+        )
         q.add_argument(
             "--workers", type=positive(int), default=None, help="processes (default: all cores)"
         )
-        q.add_argument("--seed", type=int, default=0, help="base random seed (default 0)")
+        q.add_argument("--seed", type=seed, default=0, help="base random seed (default 0)")
         q.add_argument(
             "--voltages",
             type=_voltage,

@@ -9,7 +9,9 @@ workers or on the order in which tasks finish.
 ``workers`` defaults to ``os.cpu_count()``; with one worker (or one task) everything runs
 in this process, which is also the way to debug a task. Workers are started with the
 ``spawn`` method (no inherited threads, MuJoCo callbacks or open files). The first failing
-task cancels the rest and its exception is raised again here, naming the task.
+task cancels the rest and its exception is raised again here, naming the task. A stop
+request (``KeyboardInterrupt``, here or in a worker) cancels the rest, asks the running
+workers to stop, waits for them, and is raised again.
 """
 
 from __future__ import annotations
@@ -44,6 +46,13 @@ def task_seeds(base_seed: int, count: int) -> list[int]:
     """``count`` independent 63-bit seeds derived from ``base_seed`` (stable across runs)."""
     children = np.random.SeedSequence(base_seed).spawn(count)
     return [int(c.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1)) for c in children]
+
+
+def stop_workers() -> None:
+    """Ask every worker process of this process to stop (SIGTERM): a task that handles stop
+    signals (:class:`flapnav.stopping.StopSignals`) completes its unfinished piece first."""
+    for child in multiprocessing.active_children():
+        child.terminate()
 
 
 def _call(fn: Callable[..., Any], args: tuple, kwargs: Mapping[str, Any]) -> Any:
@@ -98,7 +107,7 @@ def run_tasks(
             for k, task in enumerate(tasks):
                 try:
                     results[k] = _call(task.fn, task.args, _kwargs(task, seeds[k], seed_arg))
-                except Exception as err:
+                except Exception as err:  # a stop request (KeyboardInterrupt) passes through
                     raise TaskError(f"task {task.label or k} failed: {err}") from err
                 bar.advance(tick)
             return results
@@ -115,14 +124,18 @@ def run_tasks(
                     for future in done:
                         k = futures[future]
                         err = future.exception()
+                        if isinstance(err, KeyboardInterrupt):
+                            raise err  # a worker was stopped: the whole run stops
                         if err is not None:
                             label = tasks[k].label or k
                             raise TaskError(f"task {label} failed: {err}") from err
                         results[k] = future.result()
                         bar.advance(tick)
-            except BaseException:
+            except BaseException as err:
                 for future in pending:
                     future.cancel()
+                if isinstance(err, KeyboardInterrupt):
+                    stop_workers()
                 pool.shutdown(wait=True, cancel_futures=True)
                 raise
     return results

@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 
 import flapnav
+from flapnav.argtypes import MAX_SEED, MAX_SIM_S
+from flapnav.config import ConfigError
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.config import FlightParams
 from flapnav.flight.inflight import FlightModel
@@ -30,6 +32,7 @@ from flapnav.flight.software import FLIGHT_COLUMNS, FlightSoftware
 from flapnav.frames import MotorCommand
 from flapnav.logs import LogWriter, write_json_atomic
 from flapnav.params import RobotParams, rest_stroke_plane_height_m
+from flapnav.rundir import claim_output_dir
 from flapnav.sim.plant import ROW_COLUMNS, Plant
 from flapnav.sim.randomize import randomize
 from flapnav.world import World
@@ -42,11 +45,28 @@ CRASH_TILT_RAD = math.radians(90.0)  # past this the robot has lost its attitude
 
 
 class Status(enum.StrEnum):
+    """How a flight ended. The mission may believe it is done while the truth disagrees: the
+    robot never left the ground (``no_takeoff``) or landed away from its goal
+    (``missed_goal``); only a flight that truly flew to its goal is ``reached_goal``."""
+
     REACHED_GOAL = "reached_goal"
+    NO_TAKEOFF = "no_takeoff"
+    MISSED_GOAL = "missed_goal"
     TIME_LIMIT = "time_limit"
     CRASHED = "crashed"
     DIVERGED = "diverged"
     INTERRUPTED = "interrupted"
+
+
+TAKEOFF_RISE_M = 0.01
+"""Truth: the body rose this far above its rest height. A flight climbs to its mission
+clearance (several centimetres); a robot that cannot lift itself shifts by a millimetre."""
+TAKEOFF_AIRBORNE_S = 0.5
+"""Truth: the landing gear was off every surface this long (about 17 wingbeats): a hop or a
+skid along a wall is not a flight."""
+GOAL_TOLERANCE_M = 0.06
+"""Truth: the body ended within the landing ring's radius (12 cm ring) of the goal, i.e.
+the goal point lies under the ring."""
 
 
 # a hover mission's time limit beyond its hover: take-off, the REFERENCE hovers, landing
@@ -65,6 +85,23 @@ class FlightOptions:
     in_flight_model: bool = True  # perception corrects by the in-flight current model
     time_limit_s: float | None = None  # default: the world's mission time limit
     figures: bool = True
+    progress: bool = False  # a progress line on stderr (simulated seconds) while flying
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.seed, int) and 0 <= self.seed <= MAX_SEED):
+            raise ConfigError(
+                "FlightOptions", "seed", f"must be an integer in [0, 2^63 - 1], not {self.seed!r}"
+            )
+        for key in ("hover_s", "time_limit_s"):
+            value = getattr(self, key)
+            if value is not None and not (
+                isinstance(value, int | float) and 0.0 < value <= MAX_SIM_S
+            ):
+                raise ConfigError(
+                    "FlightOptions",
+                    key,
+                    f"must be a duration in (0, {MAX_SIM_S:g}] s, not {value!r}",
+                )
 
 
 @dataclass
@@ -116,7 +153,7 @@ def fly(
     rng = np.random.default_rng(options.seed)
     if options.randomize:
         params = randomize(params, rng)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = claim_output_dir(out_dir, "flight")
     world.write_copy(out_dir / "world.toml")
     plan = mission_plan(world, options)
     mission = Mission(plan)
@@ -143,11 +180,15 @@ def fly(
     plant = Plant(world, params, rng=rng)
     log = LogWriter(out_dir / "log.parquet", LOG_COLUMNS, checkpoint_rows=CHECKPOINT_ROWS)
     ticks = 0
+    bar = _FlightProgress(world.name, time_limit, plant.tick_dt_s, False)
     try:
         command = MotorCommand(0.0, 0.0)
         max_ticks = math.ceil(time_limit / plant.tick_dt_s)
         plant_row, software_row = plant.row, software.row
-        for ticks in range(1, max_ticks + 1):  # noqa: B007 (ticks is read after the loop)
+        bar = _FlightProgress(world.name, time_limit, plant.tick_dt_s, options.progress)
+        for ticks in range(1, max_ticks + 1):
+            if ticks % PROGRESS_TICKS == 0:
+                bar.update(ticks)
             frame = plant.step(command)
             command = software.step(frame)
             row[:n_plant] = plant_row
@@ -168,12 +209,15 @@ def fly(
         status = Status.INTERRUPTED
         failure = error
     finally:
+        bar.close()
         plant.close()
         table = log.to_table()
         log.close()
     wall = time.perf_counter() - wall_start
     flight_time = ticks * plant.tick_dt_s
     columns = {name: table.column(name).to_numpy() for name in table.column_names}
+    if status == Status.REACHED_GOAL:
+        status = truthful_outcome(columns, world, plan)
     metrics = flight_metrics(columns, world, plan)
     metrics.update(
         {
@@ -195,15 +239,63 @@ def fly(
         metrics["error"] = f"{type(failure).__name__}: {failure}"
     flight_map = build_map(mission, software)
     metrics.update(map_metrics(flight_map, world))
-    write_json_atomic(out_dir / "metrics.json", metrics)
     write_json_atomic(out_dir / "map.json", flight_map)
     if options.figures:
         from flapnav.experiments.figures import flight_figures
 
         flight_figures(columns, world, plan, out_dir, flight_map)
+    write_json_atomic(out_dir / "metrics.json", metrics)  # last: its presence means complete
     if failure is not None:
         raise failure
     return FlightResult(status, metrics, out_dir, columns)
+
+
+PROGRESS_TICKS = 2000  # the progress line moves once per simulated second
+
+
+class _FlightProgress:
+    """A progress line of simulated time on stderr (rich), or nothing."""
+
+    def __init__(self, name: str, limit_s: float, tick_dt_s: float, show: bool) -> None:
+        self._tick_dt_s = tick_dt_s
+        self._bar = None
+        if show:
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self._bar = Progress(
+                TextColumn(f"fly {name}"),
+                BarColumn(),
+                TextColumn("{task.completed:.0f} / {task.total:.0f} s simulated"),
+                TimeElapsedColumn(),
+                console=Console(stderr=True),
+                transient=True,
+            )
+            self._task = self._bar.add_task(name, total=limit_s)
+            self._bar.start()
+
+    def update(self, ticks: int) -> None:
+        if self._bar is not None:
+            self._bar.update(self._task, completed=ticks * self._tick_dt_s)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+            self._bar = None
+
+
+def truthful_outcome(log: dict[str, np.ndarray], world: World, plan: MissionPlan) -> Status:
+    """What a flight the mission calls done truly did, from the log's truth (scoring only):
+    ``reached_goal`` only if it took off and ended within GOAL_TOLERANCE_M of its goal."""
+    z = log["z_m"]
+    dt = float(np.median(np.diff(log["t_s"]))) if z.size > 1 else 0.0
+    airborne_s = float(np.count_nonzero(log["contact_gear"] == 0.0)) * dt
+    if z.size == 0 or z.max() - z[0] < TAKEOFF_RISE_M or airborne_s < TAKEOFF_AIRBORNE_S:
+        return Status.NO_TAKEOFF
+    goal = np.asarray(plan.route_m[-1], dtype=float)
+    if math.hypot(log["x_m"][-1] - goal[0], log["y_m"][-1] - goal[1]) > GOAL_TOLERANCE_M:
+        return Status.MISSED_GOAL
+    return Status.REACHED_GOAL
 
 
 _ROLL, _PITCH = ROW_COLUMNS.index("roll_rad"), ROW_COLUMNS.index("pitch_rad")
@@ -231,24 +323,28 @@ def fly_many(
     from flapnav.experiments.mapping import merge_maps
 
     options = options or FlightOptions()
+    out_dir = claim_output_dir(out_dir, "flights")
     results = []
     for k in range(flights):
         flight_options = _replace(options, seed=options.seed + k)
         results.append(fly(world, out_dir / f"flight-{k}", flight_options, params))
+        if results[-1].status == Status.INTERRUPTED:
+            break  # a stop request ends the whole command, not just this flight
     maps = [json.loads((r.out_dir / "map.json").read_text()) for r in results]
     write_json_atomic(out_dir / "map.json", merge_maps(maps))
     world.write_copy(out_dir / "world.toml")
+    merged_map_figure(world, maps, out_dir / "merged_map.png")
     write_json_atomic(
         out_dir / "metrics.json",
         {
             "flights": flights,
+            "flown": len(results),
             "statuses": [r.status.value for r in results],
             "reached_goal": sum(r.status == Status.REACHED_GOAL for r in results),
             "world": world.name,
             "version": flapnav.__version__,
         },
     )
-    merged_map_figure(world, maps, out_dir / "merged_map.png")
     return results
 
 

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from flapnav import __version__
-from flapnav.argtypes import positive
+from flapnav.argtypes import positive, seed
 from flapnav.config import ConfigError
 from flapnav.experiments.executor import Task, run_tasks
 from flapnav.experiments.flight import FlightOptions, fly
@@ -41,6 +41,7 @@ from flapnav.experiments.sense import replay
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.inflight import FEATURES, FREE_RISE, PAIRS, FlightModel, fit_flight_model
 from flapnav.recorded import read_recording
+from flapnav.rundir import check_output_dir, claim_output_dir
 from flapnav.world import World, parse_world
 
 SORTIE_TIME_LIMIT_S = 45.0
@@ -134,10 +135,10 @@ def calibrate_flight(
         paths = [str(p) for p in logs]
         for p in paths:
             read_recording(p)  # every recording is checked before anything is written
-        out_dir.mkdir(parents=True, exist_ok=True)
+        claim_output_dir(out_dir, "flight calibration")
         source = f"flapnav calibrate flight --logs ({len(paths)} recordings; flapnav {__version__})"
     else:
-        out_dir.mkdir(parents=True, exist_ok=True)
+        claim_output_dir(out_dir, "flight calibration")
         tasks = [Task(fly_sortie, (k, str(out_dir)), label=f"sortie {k}") for k in range(flights)]
         paths = run_tasks(
             tasks, workers=workers, seed=base_seed, description="sorties", progress=progress
@@ -193,6 +194,7 @@ def flight_model_figure(
 
 
 def _cmd_flight(args: argparse.Namespace) -> int:
+    check_output_dir(args.out, "flight calibration")
     fit = calibrate_flight(
         args.out, args.flights, logs=args.logs, workers=args.workers, base_seed=args.seed
     )
@@ -210,7 +212,9 @@ def _cmd_flight(args: argparse.Namespace) -> int:
 def add_flight_parser(which: argparse._SubParsersAction) -> None:
     """Register ``flapnav calibrate flight --out DIR [--flights N | --logs FILE ...]``."""
     q = which.add_parser("flight", help="in-flight current model, from free flights")
-    q.add_argument("--out", type=Path, required=True)
+    q.add_argument(
+        "--out", type=Path, required=True, metavar="DIR", help="output folder of the fit"
+    )
     q.add_argument("--flights", type=positive(int), default=8, help="sorties to fly (default 8)")
     q.add_argument(
         "--logs", type=Path, nargs="+", help="recorded free flights to fit instead of flying"
@@ -218,5 +222,5 @@ def add_flight_parser(which: argparse._SubParsersAction) -> None:
     q.add_argument(
         "--workers", type=positive(int), default=None, help="processes (default: all cores)"
     )
-    q.add_argument("--seed", type=int, default=0, help="base seed of the sorties (default 0)")
+    q.add_argument("--seed", type=seed, default=0, help="base seed of the sorties (default 0)")
     q.set_defaults(run=_cmd_flight)

@@ -25,6 +25,7 @@ from flapnav.flight.perception import Perception, WingbeatRecord
 from flapnav.flight.reference import FlightReference
 from flapnav.logs import write_json_atomic
 from flapnav.recorded import Recording, read_recording
+from flapnav.rundir import check_output_dir, claim_output_dir
 
 
 @dataclass(frozen=True)
@@ -70,8 +71,7 @@ def sense(
     ground = ground or GroundCalibration.default()
     bounds = bounds or WallBounds.default()
     perception = replay(recording, ground, bounds)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = claim_output_dir(out_dir, "sense")
     events = list(perception.events)
     write_json_atomic(out / "events.json", [event_json(e) for e in events])
     records = perception.history or []
@@ -91,6 +91,7 @@ def sense(
 
 
 def _cmd_sense(args: argparse.Namespace) -> int:
+    check_output_dir(args.out, "sense")
     ground = GroundCalibration.load(args.ground_calibration) if args.ground_calibration else None
     bounds = WallBounds.load(args.wall_bounds) if args.wall_bounds else None
     result = sense(args.file, args.out, ground=ground, bounds=bounds)
@@ -110,7 +111,9 @@ def add_sense_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``flapnav sense FILE --out DIR``."""
     p = sub.add_parser("sense", help="perception on a recorded CSV or a flight's log.parquet")
     p.add_argument("file", type=Path, help="recorded CSV (see flapnav.recorded) or log.parquet")
-    p.add_argument("--out", type=Path, required=True)
+    p.add_argument(
+        "--out", type=Path, required=True, metavar="DIR", help="output folder: events.json, figures"
+    )
     p.add_argument(
         "--ground-calibration", type=Path, default=None, help="ground_calibration.json to use"
     )

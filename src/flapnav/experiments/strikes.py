@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from flapnav import __version__
-from flapnav.argtypes import positive
+from flapnav.argtypes import positive, seed
 from flapnav.experiments.executor import Task, run_tasks
 from flapnav.experiments.flight import FlightOptions, fly
 from flapnav.flight.config import FlightParams
@@ -50,6 +50,7 @@ from flapnav.flight.events import Direction
 from flapnav.flight.mission import Phase
 from flapnav.logs import read_log, write_json_atomic
 from flapnav.params import RobotParams, with_payload
+from flapnav.rundir import check_output_dir, claim_output_dir
 from flapnav.world import World, parse_world
 
 DIRECTIONS = tuple(d.value for d in Direction)
@@ -252,8 +253,7 @@ def run_battery(
     progress: bool = True,
 ) -> StrikeBattery:
     """Fly ``seeds`` flights per direction and payload; write the CSV, summary and figure."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = claim_output_dir(out_dir, "strikes")
     tasks = [
         Task(fly_direction, (d, k, str(out_dir), randomize, g), label=f"{d} {g:g} g #{k}")
         for g in payloads_g
@@ -302,6 +302,7 @@ def battery_figure(rows: Sequence[StrikeRow], path: Path) -> None:
 
 
 def _cmd_strikes(args: argparse.Namespace) -> int:
+    check_output_dir(args.out, "strikes")
     battery = run_battery(
         args.out,
         args.seeds,
@@ -338,12 +339,14 @@ def _payload(text: str) -> float:
 def add_strikes_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``flapnav strikes --seeds N --out DIR [--workers K] [--randomize]``."""
     p = sub.add_parser("strikes", help="free-flight strike battery: walls from six directions")
-    p.add_argument("--out", type=Path, required=True)
+    p.add_argument(
+        "--out", type=Path, required=True, metavar="DIR", help="output folder of the battery"
+    )
     p.add_argument("--seeds", type=positive(int), default=5, help="flights per direction")
     p.add_argument(
         "--workers", type=positive(int), default=None, help="processes (default: all cores)"
     )
-    p.add_argument("--seed", type=int, default=0, help="base seed of the flights (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="base seed of the flights (default 0)")
     p.add_argument("--randomize", action="store_true", help="domain-randomised robots")
     p.add_argument(
         "--payload-g",

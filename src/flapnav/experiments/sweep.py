@@ -35,6 +35,7 @@ workers write the run folders.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import json
 import math
@@ -55,16 +56,19 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 import flapnav
-from flapnav.argtypes import positive
+from flapnav.argtypes import duration_s, in_range, positive, seed
 from flapnav.config import ConfigError
 from flapnav.experiments.executor import Task, TaskError, run_tasks, task_seeds
-from flapnav.experiments.flight import FlightOptions, fly
+from flapnav.experiments.flight import FlightOptions, Status, fly
 from flapnav.logs import write_json_atomic
 from flapnav.params import RobotParams
+from flapnav.rundir import check_output_dir, claim_output_dir
+from flapnav.stopping import StopSignals
 from flapnav.world import World, load_world
 
 BACKENDS = ("local", "ray")
 ERROR_STATUS = "error"
+NOT_RUN_STATUS = "not_run"  # a sweep stopped before this trial began
 SUCCESS_STATUS = "reached_goal"
 INCOMPLETE_STATUSES = frozenset({"interrupted"})
 SUMMARY_METRICS = ("terrain_rmse_m", "obstacle_error_median_m", "flight_time_s")
@@ -138,8 +142,11 @@ def trial_dir_name(index: int) -> str:
 
 
 def run_trial(spec: TrialSpec) -> dict[str, Any]:
-    """Fly one trial into its run folder; ``{"status": ..., "metrics": {...}}``."""
+    """Fly one trial into its run folder; ``{"status": ..., "metrics": {...}}``. A flight
+    stopped by a signal (its folder complete, ``interrupted``) stops the sweep."""
     result = fly(spec.world, spec.run_dir, spec.options, spec.params)
+    if result.status == Status.INTERRUPTED and "error" not in result.metrics:
+        raise KeyboardInterrupt(f"trial {spec.index} stopped")
     return {"status": result.metrics["status"], "metrics": result.metrics}
 
 
@@ -164,8 +171,10 @@ def guarded_trial(trial_fn: TrialFn, spec: TrialSpec) -> dict[str, Any]:
     (spec.run_dir / ERROR_FILE).unlink(missing_ok=True)
     started = spec.run_dir / STARTED_FILE
     started.write_text(f"{os.getpid()}\n")
+    in_worker = multiprocessing.parent_process() is not None
     try:
-        return trial_fn(spec)
+        with StopSignals() if in_worker else contextlib.nullcontext():
+            return trial_fn(spec)
     except Exception as err:
         return _error_record(spec, f"{type(err).__name__}: {err}", traceback.format_exc())
     finally:
@@ -221,7 +230,12 @@ def _isolated(trial_fn: TrialFn, spec: TrialSpec) -> dict[str, Any]:
         target=guarded_trial, args=(trial_fn, spec), name=spec.name
     )
     process.start()
-    process.join()
+    try:
+        process.join()
+    except KeyboardInterrupt:
+        process.terminate()  # the trial completes its folder as interrupted, then exits
+        process.join()
+        raise
     outcome = _outcome_on_disk(spec)
     if outcome is not None:
         return outcome
@@ -344,11 +358,13 @@ def _distribution(values: Sequence[float]) -> dict[str, float | int | None]:
 def summarize(
     trials: Sequence[TrialOutcome], config: dict[str, Any], wall_time_s: float
 ) -> dict[str, Any]:
-    """The ``summary.json`` object of a set of trial outcomes."""
+    """The ``summary.json`` object of a set of trial outcomes; the success rate is over the
+    trials that finished (not those a stop left ``interrupted`` or ``not_run``)."""
     counts: dict[str, int] = {}
     for trial in trials:
         counts[trial.status] = counts.get(trial.status, 0) + 1
     n = len(trials)
+    finished = n - sum(counts.get(s, 0) for s in (*INCOMPLETE_STATUSES, NOT_RUN_STATUS))
     distributions = {
         name: _distribution([(t.metrics or {}).get(name) for t in trials])
         for name in SUMMARY_METRICS
@@ -370,7 +386,8 @@ def summarize(
         **config,
         "version": flapnav.__version__,
         "trials": n,
-        "success_rate": counts.get(SUCCESS_STATUS, 0) / n if n else None,
+        "success_rate": counts.get(SUCCESS_STATUS, 0) / finished if finished else None,
+        "finished": finished,
         "status_counts": dict(sorted(counts.items())),
         "errors": counts.get(ERROR_STATUS, 0),
         "distributions": distributions,
@@ -499,19 +516,19 @@ def sweep(
         trial_fn: the function run per trial (a module-level function, for tests and
             extensions); it must leave ``metrics.json`` in ``spec.run_dir`` or raise.
     """
-    if trials < 1:
-        raise ValueError(f"trials must be at least 1, not {trials}")
+    if not (isinstance(trials, int) and trials >= 1):
+        raise ConfigError("sweep()", "trials", f"must be a whole number ≥ 1, not {trials!r}")
     if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, not {backend!r}")
+        raise ConfigError("sweep()", "backend", f"must be one of {', '.join(BACKENDS)}")
+    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+        raise ConfigError("sweep()", "workers", f"must be a whole number ≥ 1, not {workers!r}")
     workers = workers or os.cpu_count() or 1
-    if workers < 1:
-        raise ValueError(f"workers must be at least 1, not {workers}")
     world = (
         world_name_or_path
         if isinstance(world_name_or_path, World)
         else load_world(world_name_or_path)
     )
-    out = Path(out_dir)
+    out = check_output_dir(out_dir, "sweep")
     options = FlightOptions(
         seed=0,
         hover_s=hover_s,
@@ -522,7 +539,7 @@ def sweep(
     )
     config = _config(world, base_seed, options, params)
     _check_config(out, config)
-    out.mkdir(parents=True, exist_ok=True)
+    claim_output_dir(out, "sweep", resume=True)
     write_json_atomic(out / CONFIG_FILE, config)
     start = time.perf_counter()
     seeds = task_seeds(base_seed, trials)
@@ -550,10 +567,20 @@ def sweep(
         (spec.run_dir / STARTED_FILE).unlink(missing_ok=True)
     label = f"sweep {world.name}"
     results: dict[int, dict[str, Any]] = {}
-    if todo and backend == "local":
-        results = _run_local(todo, workers, trial_fn, label, progress)
-    elif todo:
-        results = _run_ray(todo, trial_fn, label, progress, ray_address)
+    stopped: KeyboardInterrupt | None = None
+    try:
+        if todo and backend == "local":
+            results = _run_local(todo, workers, trial_fn, label, progress)
+        elif todo:
+            results = _run_ray(todo, trial_fn, label, progress, ray_address)
+    except KeyboardInterrupt as stop:  # the summary of what is on disk, then stop
+        stopped = stop
+        results = {s.index: o for s in todo if (o := _outcome_on_disk(s)) is not None}
+        for spec in todo:
+            if spec.index not in results:
+                interrupted = _read_json(spec.run_dir / "metrics.json")
+                status = "interrupted" if isinstance(interrupted, dict) else NOT_RUN_STATUS
+                results[spec.index] = {"status": status, "metrics": interrupted}
     outcomes = []
     for spec in specs:
         if spec.index in kept:
@@ -578,8 +605,11 @@ def sweep(
     wall = time.perf_counter() - start
     run_config = {**config, "backend": backend, "workers": workers if backend == "local" else None}
     summary = summarize(outcomes, run_config, wall)
-    write_json_atomic(out / SUMMARY_FILE, summary)
+    summary["interrupted"] = stopped is not None
     paths = sweep_figures(summary, out)
+    write_json_atomic(out / SUMMARY_FILE, summary)
+    if stopped is not None:
+        raise stopped
     return SweepResult(out, world.name, backend, outcomes, summary, wall, paths)
 
 
@@ -622,15 +652,24 @@ def add_sweep_parser(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("sweep", help="Monte Carlo flights of a world (domain randomisation)")
     p.add_argument("world", help="built-in scenario (hover, corridor, ...) or a world TOML path")
-    p.add_argument("--trials", type=positive(int), required=True)
+    p.add_argument("--trials", type=in_range(int, 0, 100_000), required=True, help="flights")
     p.add_argument(
         "--workers", type=positive(int), default=None, help="processes (default: all cores)"
     )
-    p.add_argument("--backend", choices=BACKENDS, default="local")
+    p.add_argument(
+        "--backend", choices=BACKENDS, default="local", help="local process pool, or a Ray cluster"
+    )
     p.add_argument("--out", type=Path, required=True, help="sweep folder (resumed if present)")
-    p.add_argument("--seed", type=int, default=0, help="base seed of the trials (default 0)")
-    p.add_argument("--duration", type=positive(float), default=None, help="hover for S seconds")
-    p.add_argument("--time-limit-s", type=positive(float), default=None)
+    p.add_argument("--seed", type=seed, default=0, help="base seed of the trials (default 0)")
+    p.add_argument(
+        "--duration", type=duration_s, default=None, help="hover mission of S seconds instead"
+    )
+    p.add_argument(
+        "--time-limit-s",
+        type=duration_s,
+        default=None,
+        help="each flight's time limit, s (default: the world's)",
+    )
     p.add_argument("--no-sensing", action="store_true", help="fly without wing-loading sensing")
     p.add_argument("--no-figures", action="store_true", help="no per-trial figures")
     p.add_argument("--params", type=Path, help="TOML file overriding robot parameters")
