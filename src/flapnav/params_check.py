@@ -1,0 +1,61 @@
+"""Physical checks of a whole parameter set, beyond the per-field types and signs.
+
+A parameter file can hold values that are each well-formed yet cannot be simulated (a
+physics step that does not divide the onboard tick, a landing ring of no segments, an ADC of
+no bits). :func:`check_params` refuses them with a :class:`ConfigError` naming the file, the
+key and the reason, before anything is built or written.
+"""
+
+from __future__ import annotations
+
+import math
+
+from flapnav.config import ConfigError
+from flapnav.params import RobotParams
+
+MIN_RING_SEGMENTS = 3  # a closed ring needs at least a triangle of capsules
+ADC_BITS_RANGE = (1, 24)  # 24 bits is the widest converter made
+MIN_STEPS_PER_CONSTRAINT = 2.0  # MuJoCo's soft constraints need a time constant ≥ 2 steps
+
+
+def check_params(params: RobotParams, file: str = "parameters") -> RobotParams:
+    """``params`` if it can be simulated, else ConfigError naming ``file`` and the key."""
+    sim = params.sim
+    ratio = 1.0 / (sim.physics_dt_s * sim.onboard_rate_hz)
+    if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+        raise ConfigError(
+            file,
+            "sim.physics_dt_s",
+            f"{sim.physics_dt_s:g} s must divide the onboard tick of "
+            f"{1.0 / sim.onboard_rate_hz:g} s into whole steps",
+        )
+    stiffest_s = min(params.contact.wing_time_constant_s, params.contact.body_time_constant_s)
+    if stiffest_s < MIN_STEPS_PER_CONSTRAINT * sim.physics_dt_s:
+        raise ConfigError(
+            file,
+            "sim.physics_dt_s",
+            f"{sim.physics_dt_s:g} s is too long for the contacts' {stiffest_s:g} s time "
+            f"constant (MuJoCo needs at least {MIN_STEPS_PER_CONSTRAINT:g} steps per constant)",
+        )
+    if sim.flap_frequency_hz * 4.0 > sim.onboard_rate_hz:
+        raise ConfigError(
+            file,
+            "sim.flap_frequency_hz",
+            f"{sim.flap_frequency_hz:g} Hz leaves under four onboard samples per wingbeat",
+        )
+    if params.body.landing_ring_segments < MIN_RING_SEGMENTS:
+        raise ConfigError(
+            file,
+            "body.landing_ring_segments",
+            f"must be at least {MIN_RING_SEGMENTS} (a closed ring), "
+            f"not {params.body.landing_ring_segments}",
+        )
+    if params.body.landing_strut_count < 1:
+        raise ConfigError(file, "body.landing_strut_count", "must be at least 1")
+    low, high = ADC_BITS_RANGE
+    bits = params.current_sense.adc_bits
+    if not low <= bits <= high:
+        raise ConfigError(file, "current_sense.adc_bits", f"must lie in [{low}, {high}]: {bits}")
+    if not math.isfinite(params.motor.driver_limit_v) or params.motor.driver_limit_v <= 0.0:
+        raise ConfigError(file, "motor.driver_limit_v", "must be a positive voltage")
+    return params
