@@ -9,9 +9,12 @@ key and the reason, before anything is built or written.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from flapnav.config import ConfigError
-from flapnav.params import RobotParams
+
+if TYPE_CHECKING:
+    from flapnav.params import RobotParams
 
 MIN_RING_SEGMENTS = 3  # a closed ring needs at least a triangle of capsules
 ADC_BITS_RANGE = (1, 24)  # 24 bits is the widest converter made
