@@ -267,6 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_calibrate_parser(sub)
     add_sense_parser(sub)
 
+    from flapnav.benchmark.cli import add_benchmark_parsers
     from flapnav.experiments.report import add_report_parser
     from flapnav.experiments.strikes import add_strikes_parser
     from flapnav.experiments.sweep import add_sweep_parser
@@ -276,6 +277,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_strikes_parser(sub)
     add_video_parser(sub)
     add_report_parser(sub)
+    add_benchmark_parsers(sub)
     return parser
 
 

@@ -146,9 +146,9 @@ def _box_distance_m(box: Box, point: tuple[float, float]) -> float:
     return float(distance_to_polygon_m(np.array([point]), footprint_m(box))[0])
 
 
-def problems(world: World) -> list[str]:
+def problems(world: World, path: FreePath | None = None) -> list[str]:
     """Why the world cannot be flown in principle, or lies outside the benchmark's ranges
-    (an empty list: it can, and does not)."""
+    (an empty list: it can, and does not). ``path``: the world's free path, if known."""
     found = []
     mission = world.mission
     if not world.floor:
@@ -161,7 +161,7 @@ def problems(world: World) -> list[str]:
                     f"the {name} lies {distance:.3f} m from box {box.name or '?'}, "
                     f"under the {START_CLEAR_M:.3f} m it needs clear"
                 )
-    path = free_path(world)
+    path = path or free_path(world)
     if not path.exists:
         found.append("no free path from start to goal keeps the half wingspan clear")
     else:

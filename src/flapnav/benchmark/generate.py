@@ -141,8 +141,10 @@ class CorridorRanges:
     step_probability: float = 0.5
     steps: Count = Count(1, 2)
     step_height_m: Span = Span(0.005, 0.03)
-    step_length_m: Span = Span(0.10, 0.25)
-    step_corner_clear_m: float = 0.17  # a step keeps this far (along its leg) from corners
+    step_length_m: Span = Span(0.08, 0.20)
+    # a step keeps this far along its leg from the corners' centres: clear of the corner's
+    # square (half the width, 0.152 m) and of the start's START_CLEAR_M
+    step_corner_clear_m: float = 0.16
 
 
 @dataclass(frozen=True)
@@ -451,15 +453,15 @@ def _draw_corridor(ranges: Ranges, rng: np.random.Generator) -> Draft:
     steps = []
     if rng.random() < r.step_probability:
         for k in range(r.steps.draw(rng)):
-            leg = int(rng.integers(len(legs)))
+            length = r.step_length_m.draw(rng)
+            room = [i for i, leg in enumerate(legs) if leg > 2 * r.step_corner_clear_m + length]
+            if not room:
+                break
+            leg = room[int(rng.integers(len(room)))]
             a, b = corners[leg], corners[leg + 1]
             direction = (b - a) / legs[leg]
-            length = r.step_length_m.draw(rng)
             lo = r.step_corner_clear_m + 0.5 * length
-            hi = legs[leg] - lo
-            if hi <= lo:
-                continue
-            middle = a + float(rng.uniform(lo, hi)) * direction
+            middle = a + float(rng.uniform(lo, legs[leg] - lo)) * direction
             height = r.step_height_m.draw(rng)
             yaw = math.degrees(math.atan2(direction[1], direction[0]))
             steps.append(
@@ -639,7 +641,7 @@ def generate_world(kind: WorldKind | str, seed: int, ranges: Ranges = RANGES) ->
             TIME_OVERHEAD_S + TIME_ROUTE_FACTOR * path.length_m / CRUISE_SPEED_M_S
         )
         world = parse_world(world_toml(name, draft, time_limit), f"<{name}>")
-        found = flyable.problems(world)
+        found = flyable.problems(world, path)  # the time limit does not move the path
         if not found:
             return world
         last = found[0]

@@ -186,7 +186,11 @@ def report(run_dir: str | Path) -> Path:
     Raises ConfigError when the folder is neither (no metrics.json nor summary.json).
     """
     folder = Path(run_dir)
-    if (folder / "summary.json").exists():
+    from flapnav.benchmark.summary import benchmark_report_html, is_benchmark
+
+    if is_benchmark(folder):
+        page = benchmark_report_html(folder)
+    elif (folder / "summary.json").exists():
         page = sweep_report_html(folder)
     elif (folder / "metrics.json").exists():
         page = run_report_html(folder)
