@@ -14,6 +14,7 @@ from flapnav.world import World
 
 TERRAIN_SCALE_M = 0.13  # the colour scale's top: the highest generated terrain (12.7 cm)
 PROFILE_POINTS = 400
+MIN_TOP_SPAN_M = 0.4  # a top view shows at least this much sideways (an open-floor route)
 
 
 def pyplot():
@@ -51,6 +52,10 @@ def draw_top(ax, world: World) -> None:
             xytext=start,
             arrowprops={"arrowstyle": "->", "color": "tab:cyan"},
         )
+    low, high = ax.get_ylim()
+    if high - low < MIN_TOP_SPAN_M:
+        middle = 0.5 * (low + high)
+        ax.set_ylim(middle - 0.5 * MIN_TOP_SPAN_M, middle + 0.5 * MIN_TOP_SPAN_M)
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     ax.set_title(world.name, fontsize=9)

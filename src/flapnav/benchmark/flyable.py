@@ -95,13 +95,23 @@ class FreePath:
         return math.isfinite(self.length_m)
 
 
-def obstacle_clearance_m(world: World, points_m: np.ndarray) -> np.ndarray:
-    """Distance (m) from each point to the nearest obstacle footprint (inf without any)."""
+def obstacle_clearance_m(
+    world: World, points_m: np.ndarray, within_m: float = math.inf
+) -> np.ndarray:
+    """Distance (m) from each point to the nearest obstacle footprint; inf where none lies
+    within ``within_m`` (points farther than that from a footprint's bounding box are not
+    measured against it)."""
     points = np.atleast_2d(np.asarray(points_m, dtype=float))
     best = np.full(len(points), math.inf)
     for box in world.boxes:
-        if is_obstacle(box):
-            best = np.minimum(best, distance_to_polygon_m(points, footprint_m(box)))
+        if not is_obstacle(box):
+            continue
+        outline = footprint_m(box)
+        near = np.all(
+            (points >= outline.min(axis=0) - within_m) & (points <= outline.max(axis=0) + within_m),
+            axis=1,
+        )
+        best[near] = np.minimum(best[near], distance_to_polygon_m(points[near], outline))
     return best
 
 
@@ -116,7 +126,7 @@ def free_path(world: World) -> FreePath:
     nx, ny = (np.ceil((high - low) / GRID_M).astype(int) + 1).tolist()
     gx, gy = np.meshgrid(low[0] + GRID_M * np.arange(nx), low[1] + GRID_M * np.arange(ny))
     cells = np.column_stack((gx.ravel(), gy.ravel()))
-    free = obstacle_clearance_m(world, cells) >= PATH_CLEARANCE_M
+    free = obstacle_clearance_m(world, cells, within_m=PATH_CLEARANCE_M) >= PATH_CLEARANCE_M
     index = np.arange(nx * ny).reshape(ny, nx)
     rows, cols, weights = [], [], []
     for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
