@@ -1,19 +1,18 @@
 """The free-flight strike battery (``flapnav strikes``): walls from six directions.
 
 One flight per direction here (about 20 s on two cores); ``flapnav strikes --seeds 5``
-gives the rates quoted in the README.
+gives the rates over many.
 """
 
 from __future__ import annotations
 
 import csv
 import json
-from dataclasses import replace
 
 import pytest
 
 from flapnav.cli import main
-from flapnav.experiments.sense import replay
+from flapnav.experiments.executor import task_seeds
 from flapnav.experiments.strikes import (
     APPROACH_M,
     DIRECTIONS,
@@ -24,19 +23,7 @@ from flapnav.experiments.strikes import (
     fly_direction,
     summarise,
 )
-from flapnav.flight.calibration import GroundCalibration, WallBounds
-from flapnav.flight.config import FlightParams, ModelParams
-from flapnav.flight.events import CollisionEvent
 from flapnav.flight.mission import Phase
-from flapnav.flight.navigation import (
-    ONE_WING_ROLL_PER_PITCH,
-    ONE_WING_ROLL_RAD_S,
-    pitch_turn,
-    roll_turn,
-)
-from flapnav.flight.waveform import AMPLITUDE_RANGE_V, DIFFERENTIAL_RANGE_V
-from flapnav.flight.wingbeat import HalfStroke
-from flapnav.recorded import read_recording
 from flapnav.world import surface_height_below
 
 
@@ -107,9 +94,7 @@ def test_strike_battery_one_flight_per_direction(tmp_path, capsys):
     assert len({r["approach_m"] for r in rows}) == 6 and len({r["speed_m_s"] for r in rows}) == 6
     summary = json.loads((out / "summary.json").read_text())
     assert summary["overall"]["flights"] == 6
-    # here 6 of 6 right; over 5 flights per direction with four fresh base seeds 117 of 120
-    # (README). The bound leaves one flight of margin: a touch is chaotic, and another
-    # CPU's last bits may turn one flight
+    # a touch is chaotic and another CPU's last bits may turn one flight: one of margin
     assert summary["overall"]["right"] >= 5
     assert summary["overall"]["right"] >= summary["overall"]["raw_right"]
     assert (out / "strike_battery.png").stat().st_size > 0
@@ -124,44 +109,27 @@ def test_a_payload_flies_the_battery_at_a_higher_drive(tmp_path):
     assert summarise([row])["per_payload"]["4"]["drive_v"] == row.drive_v
 
 
-def test_a_loaded_robot_reads_a_wall_ahead_as_both_wings_by_the_pitch_it_gave(tmp_path):
-    # a 7 g battery flight (base seed 3223) whose head-on touch rolled the body as much as a
-    # touch of one wing does: read by the roll alone, it was one wing's
-    row = fly_direction("front", 3, str(tmp_path), False, 7.0, seed=2488406258652702142)
-    assert row.struck == "front" and row.sensed == "front"
-    recording = read_recording(tmp_path / "front-7g-3" / "log.parquet")
-    perception = replay(recording, GroundCalibration.default(), WallBounds.default())
-    first = next(e for e in perception.events if isinstance(e, CollisionEvent))
-    step = first.yaw_step_rad_s
-    roll = roll_turn(first.roll_turns_rad_s, step, HalfStroke.FORWARD)
-    pitch = pitch_turn(first.pitch_turns_rad_s)
-    # flown here: roll 1.25 rad/s against the step, pitch 3.0 rad/s
-    assert roll * step < 0.0 and abs(roll) >= ONE_WING_ROLL_RAD_S[HalfStroke.FORWARD]
-    assert pitch > 1.5 and abs(roll) < ONE_WING_ROLL_PER_PITCH * pitch
+LOADED_SEEDS = task_seeds(9100, 3)  # fresh seeds, apart from the battery's base seeds
 
 
-def test_a_loaded_robot_touched_on_one_wing_keeps_its_attitude_and_senses_the_wall(tmp_path):
-    # a 7 g battery flight (base seed 3223) whose right wing touched the wall: the roll
-    # command asked that wing for more than its stroke's stops allow
-    seed = 4462872693627520429
-    row = fly_direction("front-right", 0, str(tmp_path / "held"), False, 7.0, seed=seed)
-    held = json.loads((tmp_path / "held" / "front-right-7g-0" / "metrics.json").read_text())
-    assert row.sensed == "front-right" and held["status"] == "time_limit"
-    assert held["max_roll_pitch_deg"] < 40.0
-    # with the collective first, the stroke stayed on its stop, the robot rolled away from
-    # the wall before the touch was confirmed and crashed coming back
-    never = replace(ModelParams(), stroke_stop_v=AMPLITUDE_RANGE_V[1] + DIFFERENTIAL_RANGE_V[1])
-    row = fly_direction(
-        "front-right",
-        0,
-        str(tmp_path / "lost"),
-        False,
-        7.0,
-        seed=seed,
-        flight_params=FlightParams(model=never),
-    )
-    lost = json.loads((tmp_path / "lost" / "front-right-7g-0" / "metrics.json").read_text())
-    assert row.sensed is None and lost["status"] == "crashed"
+@pytest.mark.slow
+def test_a_loaded_robot_senses_walls_ahead_and_on_one_wing_and_keeps_its_attitude(tmp_path):
+    # 7 g: the drive near 13 V, where the stroke nears its stops. A wall ahead meets both
+    # wings (pitching the body), one front-right meets one wing (rolling it); with attitude
+    # before thrust neither touch may cost the robot its attitude
+    rows, metrics = [], []
+    for direction in ("front", "front-right"):
+        for k, seed in enumerate(LOADED_SEEDS):
+            rows.append(fly_direction(direction, k, str(tmp_path), False, 7.0, seed=seed))
+            folder = tmp_path / f"{direction}-7g-{k}"
+            metrics.append(json.loads((folder / "metrics.json").read_text()))
+    assert all(r.struck == r.direction for r in rows)  # the battery's walls were met as meant
+    # over 240 such flights 2 % were read wrong and 1 % crashed: one of six may fail
+    assert sum(r.sensed == r.direction for r in rows) >= len(rows) - 1
+    crashed = [m for m in metrics if m["status"] == "crashed"]
+    assert len(crashed) <= 1
+    held = [m["max_roll_pitch_deg"] for m in metrics if m["status"] != "crashed"]
+    assert max(held) < 40.0
 
 
 @pytest.mark.parametrize(

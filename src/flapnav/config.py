@@ -43,7 +43,7 @@ def read_text(path: str | Path) -> str:
     """The UTF-8 text of the file at ``path``; ConfigError (key ``-``) if it cannot be read."""
     file = str(path)
     try:
-        return Path(path).read_bytes().decode("utf-8")
+        return Path(path).read_bytes().decode("utf-8-sig")  # a byte-order mark is allowed
     except OSError as err:
         raise ConfigError(file, WHOLE_FILE, f"cannot read file: {err.strerror or err}") from err
     except UnicodeDecodeError as err:

@@ -253,7 +253,13 @@ class FlapnavEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.plant is None:
             raise RuntimeError("call reset() before step()")
         plant = self.plant
-        a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+        a = np.asarray(action, dtype=float)
+        if a.shape != self.action_space.shape or not np.all(np.isfinite(a)):
+            raise ValueError(
+                f"action must be {self.action_space.shape[0]} finite numbers in [-1, 1], "
+                f"not {action!r}"
+            )
+        a = np.clip(a, -1.0, 1.0)
         kinematics = action_to_kinematics(a)
         for _ in range(TICKS_PER_ACTION):
             left, right = wing_voltages(

@@ -15,6 +15,7 @@ from flapnav.config import ConfigError
 
 if TYPE_CHECKING:
     from flapnav.params import RobotParams
+    from flapnav.sim.rig import StandConfig
 
 MIN_RING_SEGMENTS = 3  # a closed ring needs at least a triangle of capsules
 ADC_BITS_RANGE = (1, 24)  # 24 bits is the widest converter made
@@ -62,3 +63,26 @@ def check_params(params: RobotParams, file: str = "parameters") -> RobotParams:
     if not math.isfinite(params.motor.driver_limit_v) or params.motor.driver_limit_v <= 0.0:
         raise ConfigError(file, "motor.driver_limit_v", "must be a positive voltage")
     return params
+
+
+def check_stand_config(config: StandConfig, params: RobotParams, where: str = "stand") -> None:
+    """ConfigError unless the stand experiment ``config`` can be run with ``params``."""
+    limit_v = params.motor.driver_limit_v
+    if not (math.isfinite(config.voltage_v) and 0.0 < config.voltage_v <= limit_v):
+        raise ConfigError(
+            where, "voltage_v", f"{config.voltage_v:g} V is outside the driver's (0, {limit_v:g}] V"
+        )
+    if not (isinstance(config.wingbeats, int) and config.wingbeats >= 1):
+        raise ConfigError(where, "wingbeats", f"must be a whole number ≥ 1: {config.wingbeats!r}")
+    if config.clearance_chords is not None and not (
+        math.isfinite(config.clearance_chords) and config.clearance_chords > 0.0
+    ):
+        raise ConfigError(where, "clearance_chords", "must be a positive clearance, or None")
+    if config.frequency_hz is not None and not (
+        math.isfinite(config.frequency_hz) and config.frequency_hz > 0.0
+    ):
+        raise ConfigError(where, "frequency_hz", "must be a positive frequency, or None")
+    if config.wall_side is not None and not (
+        math.isfinite(config.wall_distance_m) and config.wall_distance_m > 0.0
+    ):
+        raise ConfigError(where, "wall_distance_m", "must be a positive distance with a wall")

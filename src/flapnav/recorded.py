@@ -56,6 +56,35 @@ OPTIONAL_COLUMNS = (*IMU_COLUMNS, REFERENCE_COLUMN)
 MIN_RATE_HZ = 1000.0
 MAX_GAP_S = 0.002
 _RATE_TOLERANCE = 1e-6  # relative, on the median interval
+PHYSICAL_LIMITS = {
+    # a 12 g robot's motors stall near 2 A (18 V across about 10 Ω): 10 A is beyond any driver
+    "current_left_a": 10.0,
+    "current_right_a": 10.0,
+    # beyond any drive of a micro robot's motors (the Hummingbird's driver stops at 18 V)
+    "voltage_left_v": 60.0,
+    "voltage_right_v": 60.0,
+    # twice the widest full scale of MEMS gyroscopes (4000 °/s) and accelerometers (400 g)
+    **dict.fromkeys(GYRO_COLUMNS, 140.0),
+    **dict.fromkeys(IMU_COLUMNS[3:], 8000.0),
+}
+"""Largest magnitude a sample may have, in its column's unit; more is a corrupt recording."""
+
+
+def check_limits(columns: dict[str, np.ndarray], file: str, first_line: int | None = None) -> None:
+    """ConfigError at the first sample whose magnitude is beyond :data:`PHYSICAL_LIMITS`."""
+    for name, limit in PHYSICAL_LIMITS.items():
+        if name not in columns:
+            continue
+        with np.errstate(invalid="ignore"):
+            bad = np.flatnonzero(np.abs(columns[name]) > limit)
+        if len(bad):
+            k = int(bad[0])
+            line = f" (line {first_line + k})" if first_line is not None else ""
+            raise ConfigError(
+                file,
+                f"{name}[{k}]",
+                f"{columns[name][k]:g} is beyond the physical limit of ±{limit:g}{line}",
+            )
 
 
 @dataclass(frozen=True)
@@ -176,7 +205,7 @@ def read_csv(path: str | Path) -> Recording:
     """Read and validate a recorded CSV (see the module docstring)."""
     file = str(path)
     try:
-        handle = Path(path).open(newline="", encoding="utf-8")
+        handle = Path(path).open(newline="", encoding="utf-8-sig")  # a byte-order mark is fine
     except OSError as err:
         raise ConfigError(file, WHOLE_FILE, f"cannot read file: {err.strerror or err}") from err
     with handle:
@@ -222,6 +251,7 @@ def read_csv(path: str | Path) -> Recording:
         raise ConfigError(file, WHOLE_FILE, "no data rows after the header")
     columns = {name: np.array(v, dtype=float) for name, v in zip(wanted, values, strict=True)}
     check_timing(columns["t_s"], file, first_line=2)
+    check_limits(columns, file, first_line=2)
     check_reference(columns, file, first_line=2)
     return Recording(Path(path), columns)
 
@@ -253,6 +283,7 @@ def read_flight_log(path: str | Path) -> Recording:
                 file, f"{name}[{int(bad[0])}]", "NaN or infinite in a required column"
             )
     check_timing(columns["t_s"], file)
+    check_limits(columns, file)
     check_reference(columns, file)
     return Recording(Path(path), columns)
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import tempfile
 from pathlib import Path
 
 from flapnav.config import ConfigError
@@ -19,14 +20,22 @@ MARKER = ".flapnav-run"
 RESULT_FILES = frozenset({"metrics.json", "summary.json", "sweep.json"})  # unmarked older runs
 
 
+def _probe(folder: Path, path: Path, what: str) -> None:
+    """Refuse ``path`` unless a folder can be made in ``folder`` (made and removed at once:
+    permissions alone do not tell, e.g. for root or on a read-only file system)."""
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".flapnav-probe-", dir=folder))
+    except OSError as err:
+        raise ConfigError(str(path), what, f"cannot write in {folder}: {err.strerror}") from None
+
+
 def _writable_ancestor(path: Path, what: str) -> None:
     """Refuse ``path`` if a file stands in its way or its nearest existing folder is read-only."""
     for parent in path.parents:
         if parent.exists():
             if not parent.is_dir():
                 raise ConfigError(str(path), what, f"{parent} is a file, not a folder")
-            if not os.access(parent, os.W_OK | os.X_OK):
-                raise ConfigError(str(path), what, f"cannot write in {parent}")
+            _probe(parent, path, what)
             return
 
 
@@ -55,8 +64,7 @@ def check_output_dir(path: str | Path, kind: str, *, what: str = "--out") -> Pat
     if path.exists():
         if not path.is_dir():
             raise ConfigError(str(path), what, "is a file, not a folder")
-        if not os.access(path, os.W_OK | os.X_OK):
-            raise ConfigError(str(path), what, "cannot write in this folder")
+        _probe(path, path, what)
         found = run_kind(path)
         if found is not None and found != kind:
             raise ConfigError(
@@ -81,8 +89,11 @@ def claim_output_dir(path: str | Path, kind: str, *, resume: bool = False) -> Pa
                 shutil.rmtree(entry)
             else:
                 entry.unlink()
-    path.mkdir(parents=True, exist_ok=True)
-    (path / MARKER).write_text(f"{kind}\n", encoding="utf-8")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        (path / MARKER).write_text(f"{kind}\n", encoding="utf-8")
+    except OSError as err:
+        raise ConfigError(str(path), "--out", f"cannot be written: {err.strerror}") from None
     return path
 
 

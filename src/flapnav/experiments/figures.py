@@ -75,6 +75,11 @@ def draw_map(top, side, flight_map: dict | None, label: bool = True) -> None:
             side.scatter(xy[:, 0], xy[:, 2], s=28, marker="x", c="tab:red", zorder=5)
 
 
+# truth wide and pale beneath, the estimate thin on top: where they agree both stay visible
+TRUTH_STYLE = {"color": "tab:blue", "lw": 3.0, "alpha": 0.45, "zorder": 2}
+ESTIMATE_STYLE = {"color": "tab:orange", "lw": 0.8, "zorder": 3}
+
+
 def flight_figures(
     log: dict[str, np.ndarray],
     world: World,
@@ -90,16 +95,16 @@ def flight_figures(
     draw_world(top, world, "top")
     route = np.array(plan.route_m)
     top.plot(route[:, 0], route[:, 1], "k--", lw=1, label="route")
-    top.plot(log["x_m"], log["y_m"], "tab:blue", lw=1.2, label="true")
-    top.plot(log["est_x_m"], log["est_y_m"], "tab:orange", lw=0.8, label="estimate")
+    top.plot(log["x_m"], log["y_m"], **TRUTH_STYLE, label="truth")
+    top.plot(log["est_x_m"], log["est_y_m"], **ESTIMATE_STYLE, label="estimate")
     top.set_aspect("equal", adjustable="datalim")
     top.set_xlabel("x (m)")
     top.set_ylabel("y (m)")
     top.set_title(f"{world.name}: top view")
     top.legend(fontsize=8)
     draw_world(side, world, "side")
-    side.plot(log["x_m"], log["z_m"], "tab:blue", lw=1.2, label="true")
-    side.plot(log["est_x_m"], log["est_z_m"], "tab:orange", lw=0.8, label="estimate")
+    side.plot(log["x_m"], log["z_m"], **TRUTH_STYLE, label="truth")
+    side.plot(log["est_x_m"], log["est_z_m"], **ESTIMATE_STYLE, label="estimate")
     side.plot(log["ref_x_m"], log["ref_z_m"], "k--", lw=0.8, label="reference")
     draw_map(top, side, flight_map)
     side.set_xlabel("x (m)")
@@ -181,8 +186,8 @@ def altitude_figure(log: dict[str, np.ndarray], world: World, path: Path) -> Pat
         ]
     )
     fig, ax = plt.subplots(figsize=(9, 4))
-    ax.plot(t, log["z_m"], "tab:blue", lw=1.0, label="body height (truth)")
-    ax.plot(t, log["est_z_m"], "tab:orange", lw=0.8, label="body height (estimate)")
+    ax.plot(t, log["z_m"], **TRUTH_STYLE, label="body height (truth)")
+    ax.plot(t, log["est_z_m"], **ESTIMATE_STYLE, label="body height (estimate)")
     ax.plot(
         t[::step],
         np.where(np.isfinite(true_ground), true_ground, np.nan),

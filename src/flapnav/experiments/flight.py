@@ -32,6 +32,7 @@ from flapnav.flight.software import FLIGHT_COLUMNS, FlightSoftware
 from flapnav.frames import MotorCommand
 from flapnav.logs import LogWriter, write_json_atomic
 from flapnav.params import RobotParams, rest_stroke_plane_height_m
+from flapnav.params_check import check_params
 from flapnav.rundir import claim_output_dir
 from flapnav.sim.plant import ROW_COLUMNS, Plant
 from flapnav.sim.randomize import randomize
@@ -148,7 +149,7 @@ def fly(
 ) -> FlightResult:
     """Fly ``world`` once and write the run folder ``out_dir``."""
     options = options or FlightOptions()
-    params = params or RobotParams()
+    params = check_params(params or RobotParams(), "fly(params)")
     flight_params = flight_params or FlightParams()
     rng = np.random.default_rng(options.seed)
     if options.randomize:
@@ -216,8 +217,8 @@ def fly(
     wall = time.perf_counter() - wall_start
     flight_time = ticks * plant.tick_dt_s
     columns = {name: table.column(name).to_numpy() for name in table.column_names}
-    if status == Status.REACHED_GOAL:
-        status = truthful_outcome(columns, world, plan)
+    if status in (Status.REACHED_GOAL, Status.TIME_LIMIT):
+        status = truthful_outcome(columns, plan, status)
     metrics = flight_metrics(columns, world, plan)
     metrics.update(
         {
@@ -284,14 +285,17 @@ class _FlightProgress:
             self._bar = None
 
 
-def truthful_outcome(log: dict[str, np.ndarray], world: World, plan: MissionPlan) -> Status:
-    """What a flight the mission calls done truly did, from the log's truth (scoring only):
-    ``reached_goal`` only if it took off and ended within GOAL_TOLERANCE_M of its goal."""
+def truthful_outcome(log: dict[str, np.ndarray], plan: MissionPlan, claimed: Status) -> Status:
+    """What a flight that ended ``claimed`` (the mission done, or out of time) truly did, from
+    the log's truth (scoring only): ``no_takeoff`` if it never flew; a mission done is
+    ``reached_goal`` only if it ended within GOAL_TOLERANCE_M of its goal."""
     z = log["z_m"]
     dt = float(np.median(np.diff(log["t_s"]))) if z.size > 1 else 0.0
     airborne_s = float(np.count_nonzero(log["contact_gear"] == 0.0)) * dt
     if z.size == 0 or z.max() - z[0] < TAKEOFF_RISE_M or airborne_s < TAKEOFF_AIRBORNE_S:
         return Status.NO_TAKEOFF
+    if claimed != Status.REACHED_GOAL:
+        return claimed
     goal = np.asarray(plan.route_m[-1], dtype=float)
     if math.hypot(log["x_m"][-1] - goal[0], log["y_m"][-1] - goal[1]) > GOAL_TOLERANCE_M:
         return Status.MISSED_GOAL

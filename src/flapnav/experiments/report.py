@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from flapnav.config import WHOLE_FILE, ConfigError
+from flapnav.rundir import run_kind
 
 REPORT_FILE = "report.html"
 _STYLE = """
@@ -30,6 +31,14 @@ th { background: #f2f2f2; } td.num { text-align: right; font-variant-numeric: ta
 tr.error td { background: #fdecea; } tr.ok td { background: #edf7ed; }
 figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: 0.85em; color: #555; }
+.verdict { border-radius: 6px; padding: 0.8em 1.2em; margin: 1em 0; }
+.verdict.good { background: #edf7ed; border: 1px solid #9ccc9c; }
+.verdict.bad { background: #fdecea; border: 1px solid #e6a19a; }
+.verdict .status { font-size: 1.6em; font-weight: 600; margin: 0 0 0.4em 0; }
+.verdict .keys { display: flex; flex-wrap: wrap; gap: 0.6em 2em; }
+.verdict .keys div { display: flex; flex-direction: column; }
+.verdict .keys span { font-size: 0.8em; color: #555; } .verdict .keys b { font-size: 1.1em; }
+p.error { color: #a11; }
 """
 
 
@@ -78,10 +87,6 @@ def _figure(path: Path, caption: str) -> str:
     )
 
 
-def _figures(folder: Path) -> str:
-    return "".join(_figure(p, p.name) for p in sorted(folder.glob("*.png")))
-
-
 def _read_json(path: Path) -> Any:
     try:
         return json.loads(path.read_text(encoding="utf-8"))
@@ -99,10 +104,76 @@ def _page(title: str, body: str) -> str:
     )
 
 
+UNITS = {
+    "m": "m",
+    "s": "s",
+    "deg": "°",
+    "rad": "rad",
+    "a": "A",
+    "v": "V",
+    "hz": "Hz",
+    "m_s": "m/s",
+    "rad_s": "rad/s",
+    "min": "per min",
+    "g": "g",
+}
+VERDICT_KEYS = (
+    "flight_time_s",
+    "position_rms_m",
+    "cross_track_rms_m",
+    "max_roll_pitch_deg",
+    "terrain_rmse_m",
+    "obstacle_error_median_m",
+    "collisions_true",
+    "collisions_detected",
+    "real_time_factor",
+)
+FIGURE_ORDER = ("trajectory", "altitude", "currents", "attitude", "voltages")
+GOOD_STATUSES = frozenset({"reached_goal"})
+
+
+def label(key: str) -> str:
+    """A metric's key as a reader's label: ``terrain_rmse_m`` → ``terrain RMSE (m)``."""
+    words = key.split("_")
+    unit = ""
+    for n in (2, 1):
+        suffix = "_".join(words[-n:])
+        if len(words) > n and suffix in UNITS:
+            unit, words = f" ({UNITS[suffix]})", words[:-n]
+            break
+    text = " ".join("RMSE" if w == "rmse" else "RMS" if w == "rms" else w for w in words)
+    return text + unit
+
+
+def _verdict(status: str, items: Mapping[str, Any]) -> str:
+    klass = "good" if status in GOOD_STATUSES else "bad"
+    cells = "".join(
+        f"<div><span>{html.escape(label(k))}</span><b>{html.escape(_format(v))}</b></div>"
+        for k, v in items.items()
+    )
+    return (
+        f'<div class="verdict {klass}"><p class="status">{html.escape(status)}</p>'
+        f'<div class="keys">{cells}</div></div>'
+    )
+
+
+def _ordered_figures(folder: Path) -> str:
+    """The folder's figures, the flight's own in reading order first, the rest by name."""
+    paths = sorted(folder.glob("*.png"))
+    rank = {name: k for k, name in enumerate(FIGURE_ORDER)}
+    paths.sort(key=lambda p: (rank.get(p.stem, len(rank)), p.name))
+    return "".join(_figure(p, label(p.stem)) for p in paths)
+
+
 def run_report_html(run_dir: Path) -> str:
-    """The report page of a flight's run folder."""
+    """The report page of a flight's run folder: the verdict, the figures, then the tables."""
     metrics = _read_json(run_dir / "metrics.json")
-    parts = ["<h2>Metrics</h2>", _key_value_table(metrics)]
+    status = str(metrics.get("status", "unknown"))
+    verdict = {k: metrics[k] for k in VERDICT_KEYS if k in metrics}
+    parts = [_verdict(status, verdict)]
+    if metrics.get("error"):
+        parts.append(f'<p class="error">{html.escape(str(metrics["error"]))}</p>')
+    parts += ["<h2>Figures</h2>", _ordered_figures(run_dir)]
     map_path = run_dir / "map.json"
     if map_path.exists():
         flight_map = _read_json(map_path)
@@ -123,9 +194,28 @@ def run_report_html(run_dir: Path) -> str:
                     ([o.get(k) for k in ("t", "x", "y", "z", "direction")] for o in obstacles),
                 )
             )
-    parts += ["<h2>Figures</h2>", _figures(run_dir)]
-    title = f"flapnav run: {metrics.get('world', run_dir.name)} (seed {metrics.get('seed')})"
+    parts += ["<h2>All metrics</h2>", _key_value_table({label(k): v for k, v in metrics.items()})]
+    title = f"flapnav flight: {metrics.get('world', run_dir.name)} (seed {metrics.get('seed')})"
     return _page(title, "".join(parts))
+
+
+def folder_report_html(folder: Path, kind: str) -> str:
+    """The report page of any other run folder (stand, strikes, calibrations, sense): its
+    summary's numbers, then its figures."""
+    summary_path = folder / "summary.json"
+    summary = _read_json(summary_path) if summary_path.exists() else {}
+    flat = {
+        label(k): v
+        for k, v in summary.items()
+        if not isinstance(v, (dict, list)) or len(json.dumps(v)) < 120
+    }
+    parts = [
+        "<h2>Summary</h2>",
+        _key_value_table(flat) if flat else "<p>no summary.json</p>",
+        "<h2>Figures</h2>",
+        _ordered_figures(folder),
+    ]
+    return _page(f"flapnav {kind}: {folder.name}", "".join(parts))
 
 
 def sweep_report_html(sweep_dir: Path) -> str:
@@ -173,7 +263,7 @@ def sweep_report_html(sweep_dir: Path) -> str:
             ([name, *(d.get(s) for s in stats)] for name, d in distributions.items()),
         ),
         "<h2>Figures</h2>",
-        _figures(sweep_dir),
+        _ordered_figures(sweep_dir),
         "<h2>Trials</h2>",
         _table(columns, ([t.get(c) for c in columns] for t in per_trial), classes),
     ]
@@ -181,27 +271,24 @@ def sweep_report_html(sweep_dir: Path) -> str:
 
 
 def report(run_dir: str | Path) -> Path:
-    """Write ``run_dir/report.html`` for a run folder or a sweep folder; its path.
-
-    Raises ConfigError when the folder is neither (no metrics.json nor summary.json).
-    """
-    folder = Path(run_dir)
+    """Write ``run_dir/report.html`` for a flight, sweep, benchmark or other run folder; its
+    path. ConfigError when the folder holds no flapnav run."""
     from flapnav.benchmark.summary import benchmark_report_html, is_benchmark
 
+    folder = Path(run_dir)
+    kind = run_kind(folder)
     if is_benchmark(folder):
         page = benchmark_report_html(folder)
-    elif (folder / "summary.json").exists():
+    elif kind == "sweep" or (kind is None and (folder / "sweep.json").exists()):
         page = sweep_report_html(folder)
-    elif (folder / "metrics.json").exists():
+    elif kind == "flight" or (kind is None and (folder / "metrics.json").exists()):
         page = run_report_html(folder)
+    elif kind is not None:
+        page = folder_report_html(folder, kind)
     else:
-        raise ConfigError(
-            str(folder),
-            WHOLE_FILE,
-            "neither a run folder (metrics.json) nor a sweep (summary.json)",
-        )
+        raise ConfigError(str(folder), WHOLE_FILE, "holds no flapnav run (no .flapnav-run)")
     out = folder / REPORT_FILE
-    tmp = out.with_name(out.name + ".tmp")
+    tmp = out.with_name(f".{out.name}.tmp")
     tmp.write_text(page, encoding="utf-8")
     tmp.replace(out)
     return out

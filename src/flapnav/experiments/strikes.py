@@ -287,11 +287,12 @@ def battery_figure(rows: Sequence[StrikeRow], path: Path) -> None:
     for r in rows:
         counts[DIRECTIONS.index(r.direction), answers.index(r.sensed or "none")] += 1
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    ax.imshow(counts, cmap="Blues")
+    ax.imshow(counts, cmap="Blues", vmin=0, vmax=max(1, int(counts.max())))
     for i in range(counts.shape[0]):
         for j in range(counts.shape[1]):
-            if counts[i, j]:
-                ax.text(j, i, str(counts[i, j]), ha="center", va="center")
+            if counts[i, j]:  # white on the dark cells, black on the pale ones
+                colour = "white" if counts[i, j] > 0.5 * counts.max() else "black"
+                ax.text(j, i, str(counts[i, j]), ha="center", va="center", color=colour)
     ax.set_xticks(range(len(answers)), answers, rotation=45, ha="right")
     ax.set_yticks(range(len(DIRECTIONS)), DIRECTIONS)
     ax.set_xlabel("sensed (first strike)")

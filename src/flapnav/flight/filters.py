@@ -69,11 +69,6 @@ class Biquads:
         return out
 
 
-def lowpass(cutoff_hz: float, rate_hz: float, width: int, order: int = 2) -> Biquads:
-    """Butterworth low-pass."""
-    return Biquads(signal.butter(order, cutoff_hz, fs=rate_hz, output="sos"), width)
-
-
 def wingbeat_rejection(
     flap_hz: float, rate_hz: float, width: int, lowpass_hz: float, quality: float = 1.5
 ) -> Biquads:

@@ -65,8 +65,3 @@ def wing_voltages(
     left = split_cosine(phase, k.amplitude_v + k.differential_v, k.bias_v, 0.5 - k.split)
     right = split_cosine(phase, k.amplitude_v - k.differential_v, k.bias_v, 0.5 + k.split)
     return left, right
-
-
-def wingbeat_phase(t_s: float, frequency_hz: float) -> float:
-    """Position in the wingbeat, [0, 1); 0 at the drive voltage's positive peak."""
-    return (t_s * frequency_hz) % 1.0

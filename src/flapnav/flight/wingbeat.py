@@ -38,7 +38,6 @@ import math
 from dataclasses import dataclass
 from functools import lru_cache
 
-import numpy as np
 from scipy import signal
 
 from flapnav.frames import SensorFrame
@@ -372,24 +371,3 @@ class WingbeatTracker:
         stats = WingbeatStats(self._count, t_s, left, right)
         self._count += 1
         return stats
-
-
-def stats_array(stats: list[WingbeatStats]) -> dict[str, np.ndarray]:
-    """Columns of a list of wingbeats by name (``t_s``, ``left_mean_current_a``, ...)."""
-    columns: dict[str, list[float]] = {"t_s": [], "amplitude_v": []}
-    for s in stats:
-        columns["t_s"].append(s.t_s)
-        columns["amplitude_v"].append(s.amplitude_v)
-        for wing in Wing:
-            w = s.wing(wing)
-            for name, value in (
-                ("mean_current_a", w.mean_current_a),
-                ("forward_mean_current_a", w.forward.mean_current_a),
-                ("forward_peak_current_a", w.forward.peak_current_a),
-                ("backward_mean_current_a", w.backward.mean_current_a),
-                ("backward_peak_current_a", w.backward.peak_current_a),
-                ("amplitude_v", w.amplitude_v),
-                ("bias_v", w.bias_v),
-            ):
-                columns.setdefault(f"{wing.value}_{name}", []).append(value)
-    return {name: np.asarray(values) for name, values in columns.items()}
