@@ -86,9 +86,10 @@ WALL_DISTANCE_M = 0.062  # the stand's default: strikes near 60° of stroke
 
 
 def default_wall_distance_m(voltage_v: float) -> float:
-    """The wall of the strike calibration: the stand's 0.062 m from 10 V up (the paper's
-    range); nearer below, where the stroke no longer reaches 60° (8 V: 0.056 m)."""
-    return WALL_DISTANCE_M - 0.003 * max(0.0, 10.0 - voltage_v)
+    """The wall of the strike calibration: the stand's 0.062 m from 12 V up (a strike near
+    60° of the 70° stroke there); 3 mm nearer per volt below, where the stroke is shorter
+    (10 V: 0.056 m for its 59°, 8 V: 0.050 m)."""
+    return WALL_DISTANCE_M - 0.003 * max(0.0, 12.0 - voltage_v)
 
 
 WALL_SCENARIOS = {  # wall side → (wing that strikes, sweep in which it meets the wall)
@@ -607,6 +608,22 @@ def _cmd_wall(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_ground_effect(args: argparse.Namespace) -> int:
+    from flapnav.sim.ground_fit import fit_ground_effect, write_fit
+
+    command = f"flapnav calibrate ground-effect --targets {args.targets.name}"
+    fit = fit_ground_effect(args.targets, command)
+    write_fit(fit, args.out)
+    print(
+        f"ground-effect fit of {args.targets}: normal factor peaks at "
+        f"{fit['normal_peak_chords']:.2f} c̄ ({fit['normal_peak_factor']:.3f}), tangential "
+        f"minimum at {fit['tangential_minimum_chords']:.2f} c̄ "
+        f"({fit['tangential_minimum_factor']:.3f}), rms residual {fit['rms_residual']:.4f}"
+    )
+    print(f"wrote {args.out}")
+    return 0
+
+
 def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``flapnav calibrate ground|wall|flight --out DIR [--workers K] [--seed N]``."""
     p = sub.add_parser(
@@ -636,6 +653,23 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
             "--params", type=Path, help="TOML file overriding robot parameters (see params.py)"
         )
         q.set_defaults(run=run)
+    data = Path(__file__).resolve().parent.parent / "data"
+    q = which.add_parser(
+        "ground-effect", help="fit the ground-effect factors to their tabulated targets"
+    )
+    q.add_argument(
+        "--targets",
+        type=Path,
+        default=data / "ground_effect_targets.csv",
+        help="target table (default: the shipped flapnav/data/ground_effect_targets.csv)",
+    )
+    q.add_argument(
+        "--out",
+        type=Path,
+        default=data / "ground_effect_fit.json",
+        help="fit file (default: the shipped flapnav/data/ground_effect_fit.json)",
+    )
+    q.set_defaults(run=_cmd_ground_effect)
     from flapnav.experiments.inflight import add_flight_parser
 
     add_flight_parser(which)
