@@ -167,6 +167,8 @@ class MixedRanges:
     wall_probability: float = 0.5
     wall_width_m: Span = Span(0.2, 0.6)  # narrower than the wall kind's: it fits its zone
     clutter_items: Count = Count(1, 3)
+    clutter_after_m: float = 0.1  # clutter centres lie this far past the terrain, or more
+    terrain_gap_m: float = 0.05  # an obstacle keeps this far from every terrain box
     gusts: Count = Count(0, 2)
     dropouts: Count = Count(1, 2)
     dropout_s: Span = Span(0.5, 2.0)
@@ -518,14 +520,17 @@ def _draw_mixed(ranges: Ranges, rng: np.random.Generator) -> Draft:
         names.append("wall")
     else:
         items = _clutter_items(
-            ranges.clutter, rng, m.clutter_items.draw(rng), end + 0.1, end + zone
+            ranges.clutter, rng, m.clutter_items.draw(rng), end + m.clutter_after_m, end + zone
         )
         obstacles = items
         names.append("clutter")
     for obstacle in obstacles:
         outline = flyable.footprint_m(obstacle)
         for box in terrain:
-            if flyable.distance_to_polygon_m(outline, flyable.footprint_m(box)).min() < 0.05:
+            if (
+                flyable.distance_to_polygon_m(outline, flyable.footprint_m(box)).min()
+                < m.terrain_gap_m
+            ):
                 raise _Redraw("an obstacle on the terrain")
     goal = end + zone + m.lead_m.draw(rng)
     route_s = goal / CRUISE_SPEED_M_S
@@ -563,7 +568,7 @@ _DRAW: dict[WorldKind, Callable[[Ranges, np.random.Generator], Draft]] = {
 
 
 def _number(value: float) -> str:
-    """A float for the TOML text: 0.1 mm / 1 ms / 0.001 degree resolution is plenty."""
+    """A float for the TOML text, to 5 decimals (10 µm, 10 µs, 1e-5 degrees: plenty)."""
     text = f"{round(value, 5):.5f}".rstrip("0")
     text = text + "0" if text.endswith(".") else text
     return "0.0" if text in ("-0.0", "0.0") else text
