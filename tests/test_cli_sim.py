@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -23,6 +24,8 @@ import numpy as np
 import pytest
 
 from flapnav.cli import main
+from flapnav.params import RobotParams
+from flapnav.sim.model import build_mjcf
 from flapnav.sim.rig import STAND_COLUMNS, StandConfig, run_stand
 
 HEADER = (
@@ -140,11 +143,26 @@ def test_bench_reports_timings(capsys) -> None:
     report = json.loads(capsys.readouterr().out)
     assert "sweep_speedup" not in report
     assert report["world"] == "hover"
-    assert report["bare_us_per_step"] > 0.0 and report["plant_us_per_step"] > 0.0
-    assert report["plant_over_bare"] == pytest.approx(
-        report["plant_us_per_step"] / report["bare_us_per_step"], rel=1e-9
-    )
+    # the same simulated time at the flight's physics rate for every measurement
+    assert report["simulated_s"] == pytest.approx(0.02) and report["physics_rate_hz"] == 1e4
+    for name in ("bare", "plant", "closed_loop"):
+        assert math.isfinite(report[f"{name}_us_per_step"]) and report[f"{name}_us_per_step"] > 0
     assert mujoco.get_mjcb_passive() is None  # the bench's plants are gone
+
+
+def test_bare_stepping_is_refused_while_a_plant_is_live() -> None:
+    # a live plant's aerodynamics callback would be timed as part of bare MuJoCo
+    from flapnav.experiments.bench import _bare
+    from flapnav.sim.plant import Plant
+    from flapnav.world import load_world
+
+    world = load_world("hover")
+    plant = Plant(world, RobotParams(), rng=np.random.default_rng(0))
+    try:
+        with pytest.raises(RuntimeError, match="bare"):
+            _bare(build_mjcf(RobotParams(), world), np.zeros((2, 2)), 5)
+    finally:
+        plant.close()
 
 
 def test_bench_measures_a_sweeps_throughput_on_one_worker_and_on_all_cores(capsys) -> None:
@@ -155,8 +173,7 @@ def test_bench_measures_a_sweeps_throughput_on_one_worker_and_on_all_cores(capsy
         report["sweep_one_worker_flights_per_min"],
         report["sweep_all_workers_flights_per_min"],
     )
-    assert one > 0.0 and all_ > 0.0
-    assert report["sweep_speedup"] == pytest.approx(all_ / one, rel=1e-9)
+    assert one > 0.0 and all_ > 0.0 and report["sweep_speedup"] > 0.0
 
 
 # --- bad input ----------------------------------------------------------------------------

@@ -83,7 +83,13 @@ def test_lateral_error_tilts_the_thrust_the_right_way():
     assert params.model.roll_torque_n_m_per_v * k.differential_v < 0
 
 
-def _simulate_rigid_body(params: FlightParams, true_mass_kg: float, trim_n_m: np.ndarray):
+def _simulate_rigid_body(
+    params: FlightParams,
+    true_mass_kg: float,
+    trim_n_m: np.ndarray,
+    target_m: tuple[float, float, float] = (0.02, -0.01, 0.05),
+    tilts: list[float] | None = None,
+):
     """A point-mass-and-rotor model of the robot using the controller's own maps, with a
     different mass and an unknown trim torque: ARC must still hold its reference."""
     m = params.model
@@ -93,7 +99,7 @@ def _simulate_rigid_body(params: FlightParams, true_mass_kg: float, trim_n_m: np
     k_omega = controller.k_omega
     p, v, w = np.zeros(3), np.zeros(3), np.zeros(3)
     q = LEVEL.copy()
-    reference = Reference(np.array([0.02, -0.01, 0.05]))
+    reference = Reference(np.array(target_m))
     for _ in range(int(8.0 / dt)):
         k = controller.update(reference, p, v, q, w)
         rotation = quat_to_matrix(q)
@@ -115,6 +121,8 @@ def _simulate_rigid_body(params: FlightParams, true_mass_kg: float, trim_n_m: np
             ]
         )
         q /= np.linalg.norm(q)
+        if tilts is not None:
+            tilts.append(float(np.arccos(np.clip(quat_to_matrix(q)[2, 2], -1.0, 1.0))))
     return p, controller
 
 
@@ -139,3 +147,19 @@ def test_gains_live_in_parameters():
         Reference(np.array([0.1, 0.0, 0.0])), np.zeros(3), np.zeros(3), LEVEL, np.zeros(3)
     )
     assert abs(b.bias_v) < abs(a.bias_v)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_over_seeds_arc_holds_any_reference_with_any_mass_and_trim_it_was_not_told(seed):
+    # the robot it flies is not the one it was designed for: mass off by -15..+20 %, trim
+    # torques up to 3e-4 N·m on each axis, a reference a few centimetres away
+    draw = np.random.default_rng(7000 + seed)
+    params = FlightParams()
+    mass = draw.uniform(0.85, 1.2) * params.model.mass_kg
+    trim = draw.uniform(-3e-4, 3e-4, 3)
+    target = (*draw.uniform(-0.03, 0.03, 2), draw.uniform(0.03, 0.07))
+    tilts: list[float] = []
+    p, controller = _simulate_rigid_body(params, mass, trim, target, tilts)
+    np.testing.assert_allclose(p, target, atol=3e-3)
+    assert max(tilts) < np.radians(30.0)  # it got there without losing its attitude
+    np.testing.assert_allclose(controller.state.trims_n_m, trim, atol=0.35 * np.abs(trim).max())

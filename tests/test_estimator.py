@@ -96,3 +96,17 @@ def test_estimate_waits_for_a_pose():
     assert est.ready
     np.testing.assert_allclose(est.x[0:3], [0.1, 0.2, 0.3])
     assert est.position_std_m(0.035) == pytest.approx(1e-4)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_over_seeds_the_estimate_tracks_and_bounds_its_error_through_a_dropout(seed):
+    draw = np.random.default_rng(5000 + seed)
+    gyro_bias, accel_bias = draw.uniform(-0.03, 0.03, 3), draw.uniform(-0.1, 0.1, 3)
+    est, errors = run(10.0, (6.0, 8.0), tuple(gyro_bias), tuple(accel_bias), seed=seed)
+    t, error, std = errors[:, 0], errors[:, 1], errors[:, 2]
+    assert error[(t > 2.0) & (t < 6.0)].max() < 1.5e-3
+    inside = (t >= 6.0) & (t < 8.0)
+    assert error[inside].max() < 0.05
+    assert np.all(error[inside] < 3.0 * std[inside] + 1e-3)  # the uncertainty it reports holds
+    assert error[t > 9.0].max() < 3e-3
+    np.testing.assert_allclose(est.x[X_BG : X_BG + 3], gyro_bias, atol=3e-3)

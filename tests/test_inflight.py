@@ -60,7 +60,9 @@ def test_model_file_round_trip_and_errors(tmp_path: Path) -> None:
     path.write_text(json.dumps(data))
     with pytest.raises(ConfigError) as err:
         FlightModel.load(path)
-    assert err.value.file == str(path) and err.value.key == "left.forward.yaw_rate_rad_s"
+    assert (
+        err.value.file == str(path) and err.value.key == "left.forward.coefficients.yaw_rate_rad_s"
+    )
     data["features"] = ["yaw"]
     path.write_text(json.dumps(data))
     with pytest.raises(ConfigError, match="features"):

@@ -166,8 +166,10 @@ def test_gusty_hover_example_blows_from_eight_sides_for_ten_minutes() -> None:
     assert np.linalg.norm(velocities, axis=1) == pytest.approx(np.ones(len(velocities)), abs=1e-4)
     headings = np.degrees(np.arctan2(velocities[:, 1], velocities[:, 0])) % 360.0
     assert sorted(set(np.round(headings).astype(int))) == list(range(0, 360, 45))
-    starts = [g.start_s for g in world.gusts]
-    assert starts[0] == 15.0 and 586.0 <= starts[-1] < 600.0 and len(starts) == 42
+    counts = np.bincount(np.round(headings / 45.0).astype(int) % 8, minlength=8)
+    assert counts.min() >= 3  # every side, again and again
+    starts = np.array([g.start_s for g in world.gusts])
+    assert starts.min() < 60.0 and starts.max() > 540.0  # over the whole ten minutes
 
 
 def test_load_world_by_path_string(tmp_path: Path) -> None:

@@ -13,8 +13,12 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import enum
+import itertools
+import json
 import math
 import tomllib
+import types
 import typing
 from collections.abc import Collection, Mapping
 from pathlib import Path
@@ -63,6 +67,18 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     return parse_toml(read_text(path), str(path))
 
 
+def read_json(path: str | Path) -> dict[str, Any]:
+    """The JSON object in the file at ``path``; ConfigError (key ``-``) if it is none."""
+    file = str(path)
+    try:
+        data = json.loads(read_text(path))
+    except json.JSONDecodeError as err:
+        raise ConfigError(file, WHOLE_FILE, f"not valid JSON: {err}") from err
+    if not isinstance(data, dict):
+        raise ConfigError(file, WHOLE_FILE, "must hold a JSON object")
+    return data
+
+
 def join_key(prefix: str, name: str) -> str:
     """The dotted key of ``name`` inside the table at ``prefix`` (``""`` = top level)."""
     return f"{prefix}.{name}" if prefix else name
@@ -85,15 +101,17 @@ def _describe(value: Any) -> str:
     return type(value).__name__
 
 
-def check_value(value: Any, hint: Any, file: str, key: str) -> Any:
+def check_value(value: Any, hint: Any, file: str, key: str, *, extra_keys: bool = False) -> Any:
     """``value`` checked against the type annotation ``hint`` and converted; else ConfigError.
 
     Supported annotations: ``float`` (an integer or a float, stored as float, finite),
-    ``int`` (an integer, not a boolean), ``bool``, ``str``, fixed-length tuples such as
+    ``int`` (an integer, not a boolean), ``bool``, ``str``, an enum (by value), ``X | None``,
+    ``Any`` (passed through, for the caller to check),
+    a dataclass (a table, :func:`build_dataclass`), fixed-length tuples such as
     ``tuple[float, float, float]`` (an array of exactly that many elements) and variable
-    tuples such as ``tuple[tuple[float, float], ...]`` (an array of any length); tuple
-    elements are checked recursively, with keys like ``size[1]``. Any other annotation is a
-    programming error (TypeError).
+    tuples such as ``tuple[tuple[float, float], ...]`` (an array of any length); elements are
+    checked recursively, with keys like ``size[1]``. Any other annotation is a programming
+    error (TypeError).
     """
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
@@ -111,6 +129,24 @@ def check_value(value: Any, hint: Any, file: str, key: str) -> Any:
             expected = "a boolean" if hint is bool else "a string"
             raise ConfigError(file, key, f"expected {expected}, got {_describe(value)}")
         return value
+    if hint is Any:  # checked by the caller, against a shape only it knows
+        return value
+    if isinstance(hint, type) and issubclass(hint, enum.Enum):
+        try:
+            return hint(value)
+        except ValueError:
+            choices = ", ".join(repr(m.value) for m in hint)
+            raise ConfigError(
+                file, key, f"must be one of {choices}, got {_describe(value)}"
+            ) from None
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+        return build_dataclass(hint, value, file, key, extra_keys=extra_keys)
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        options = [a for a in typing.get_args(hint) if a is not type(None)]
+        if value is None and len(options) < len(typing.get_args(hint)):
+            return None
+        if len(options) == 1:
+            return check_value(value, options[0], file, key, extra_keys=extra_keys)
     if typing.get_origin(hint) is tuple:
         args = typing.get_args(hint)
         if not isinstance(value, list | tuple):
@@ -124,7 +160,7 @@ def check_value(value: Any, hint: Any, file: str, key: str) -> Any:
                     file, key, f"expected an array of {len(args)} values, got {len(value)}"
                 )
         return tuple(
-            check_value(item, item_hint, file, f"{key}[{i}]")
+            check_value(item, item_hint, file, f"{key}[{i}]", extra_keys=extra_keys)
             for i, (item, item_hint) in enumerate(zip(value, element_hints, strict=True))
         )
     raise TypeError(f"check_value: unsupported annotation {hint!r} for {key}")
@@ -211,6 +247,56 @@ def sign_constraint(name: str) -> str | None:
     return None
 
 
+def build_dataclass(
+    cls: type[T], table: Any, file: str, prefix: str = "", *, extra_keys: bool = False
+) -> T:
+    """An instance of the dataclass ``cls`` from the table (TOML) or object (JSON) ``table``.
+
+    Keys mirror the fields; fields without a default are required; each value is checked
+    against its annotation (:func:`check_value`). Unknown keys, at any depth, are errors
+    unless ``extra_keys`` (documents that also carry derived values for their readers).
+    """
+    table = check_table(table, file, prefix or WHOLE_FILE)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    required = [
+        name
+        for name, f in fields.items()
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    ]
+    if extra_keys:
+        table = {k: v for k, v in table.items() if k in fields}
+    check_keys(table, fields, required, file, prefix)
+    hints = typing.get_type_hints(cls)
+    values = {
+        name: check_value(value, hints[name], file, join_key(prefix, name), extra_keys=extra_keys)
+        for name, value in table.items()
+    }
+    return cls(**values)
+
+
+def check_increasing(values: tuple[float, ...], file: str, key: str, least: int = 2) -> None:
+    """ConfigError unless ``values`` holds at least ``least`` strictly increasing numbers."""
+    if len(values) < least:
+        raise ConfigError(file, key, f"must hold at least {least} values")
+    if any(b <= a for a, b in itertools.pairwise(values)):
+        raise ConfigError(file, key, "must be strictly increasing")
+
+
+def check_grid(
+    rows: tuple[tuple[float, ...], ...], shape: tuple[int, int], what: str, file: str, key: str
+) -> None:
+    """ConfigError unless ``rows`` is a ``shape[0]`` × ``shape[1]`` grid (``what`` names the
+    rows and the columns, e.g. ``("voltage", "clearance")``)."""
+    row_name, column_name = what
+    if len(rows) != shape[0]:
+        raise ConfigError(file, key, f"must hold {shape[0]} rows, one per {row_name}")
+    for j, row in enumerate(rows):
+        if len(row) != shape[1]:
+            raise ConfigError(
+                file, f"{key}[{j}]", f"must hold {shape[1]} values, one per {column_name}"
+            )
+
+
 def override_dataclass(instance: T, table: Mapping[str, Any], file: str, prefix: str = "") -> T:
     """A copy of the frozen dataclass ``instance`` with the values of ``table`` applied.
 
@@ -248,7 +334,10 @@ def override_dataclass(instance: T, table: Mapping[str, Any], file: str, prefix:
 __all__ = [
     "WHOLE_FILE",
     "ConfigError",
+    "build_dataclass",
     "check_array_of_tables",
+    "check_grid",
+    "check_increasing",
     "check_keys",
     "check_positive",
     "check_table",
@@ -256,6 +345,7 @@ __all__ = [
     "join_key",
     "override_dataclass",
     "parse_toml",
+    "read_json",
     "read_text",
     "read_toml",
     "sign_constraint",

@@ -18,7 +18,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from flapnav.config import WHOLE_FILE, ConfigError
+from flapnav.config import WHOLE_FILE, ConfigError, read_json
 from flapnav.rundir import run_kind
 
 REPORT_FILE = "report.html"
@@ -85,15 +85,6 @@ def _figure(path: Path, caption: str) -> str:
         f'<figure><img src="data:image/png;base64,{data}" alt="{html.escape(caption)}">'
         f"<figcaption>{html.escape(caption)}</figcaption></figure>"
     )
-
-
-def _read_json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise ConfigError(str(path), WHOLE_FILE, f"cannot be read: {err.strerror}") from None
-    except ValueError as err:
-        raise ConfigError(str(path), WHOLE_FILE, f"not valid JSON: {err}") from None
 
 
 def _page(title: str, body: str) -> str:
@@ -167,7 +158,7 @@ def _ordered_figures(folder: Path) -> str:
 
 def run_report_html(run_dir: Path) -> str:
     """The report page of a flight's run folder: the verdict, the figures, then the tables."""
-    metrics = _read_json(run_dir / "metrics.json")
+    metrics = read_json(run_dir / "metrics.json")
     status = str(metrics.get("status", "unknown"))
     verdict = {k: metrics[k] for k in VERDICT_KEYS if k in metrics}
     parts = [_verdict(status, verdict)]
@@ -176,7 +167,7 @@ def run_report_html(run_dir: Path) -> str:
     parts += ["<h2>Figures</h2>", _ordered_figures(run_dir)]
     map_path = run_dir / "map.json"
     if map_path.exists():
-        flight_map = _read_json(map_path)
+        flight_map = read_json(map_path)
         obstacles = flight_map.get("obstacles") or []
         parts += [
             "<h2>Map</h2>",
@@ -203,7 +194,7 @@ def folder_report_html(folder: Path, kind: str) -> str:
     """The report page of any other run folder (stand, strikes, calibrations, sense): its
     summary's numbers, then its figures."""
     summary_path = folder / "summary.json"
-    summary = _read_json(summary_path) if summary_path.exists() else {}
+    summary = read_json(summary_path) if summary_path.exists() else {}
     flat = {
         label(k): v
         for k, v in summary.items()
@@ -220,7 +211,7 @@ def folder_report_html(folder: Path, kind: str) -> str:
 
 def sweep_report_html(sweep_dir: Path) -> str:
     """The report page of a sweep folder."""
-    summary = _read_json(sweep_dir / "summary.json")
+    summary = read_json(sweep_dir / "summary.json")
     rate = summary.get("success_rate")
     overview = {
         "world": summary.get("world"),

@@ -25,25 +25,33 @@ everything and raises :class:`~flapnav.config.ConfigError` naming the file and k
 
 from __future__ import annotations
 
-import json
-import math
 from bisect import bisect_left
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from importlib import resources
-from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from flapnav.config import WHOLE_FILE, ConfigError
+from flapnav.config import (
+    ConfigError,
+    build_dataclass,
+    check_grid,
+    check_increasing,
+    check_positive,
+    check_value,
+    read_json,
+)
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 from flapnav.logs import write_json_atomic
 
 GROUND_FORMAT = "flapnav.ground_calibration/1"
 WALL_FORMAT = "flapnav.wall_bounds/1"
 DEFAULT_BAND_CHORDS = (2.8, 3.8)
+# the paper's fit clearance: the 3.3 c̄ thresholds, and where the wall calibration was made
+FIT_CLEARANCE_CHORDS = 3.3
+GRID = tuple[tuple[float, ...], ...]
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,69 +103,80 @@ def interpolate_voltage(voltages_v: Sequence[float], values, voltage_v: float):
 
 
 # --- validation helpers ----------------------------------------------------------------------
-def _read_json(path: str | Path) -> dict[str, Any]:
+# --- the files' shapes, checked by flapnav.config.build_dataclass ----------------------------
+@dataclass(frozen=True)
+class WingHalvesDoc:
+    """One wing's table per half-stroke (a grid, or a wall-bound entry)."""
+
+    forward: Any
+    backward: Any
+
+
+@dataclass(frozen=True)
+class BiasDoc:
+    voltages_v: tuple[float, ...]
+    biases_v: tuple[float, ...]
+    left: WingHalvesDoc
+    right: WingHalvesDoc
+
+
+@dataclass(frozen=True)
+class TableDoc:
+    voltages_v: tuple[float, ...]
+    clearances_chords: tuple[float, ...]
+    current_left_a: tuple[tuple[float, ...], ...]
+    current_right_a: tuple[tuple[float, ...], ...]
+
+
+@dataclass(frozen=True)
+class GroundDoc:
+    format: str
+    chord_m: float
+    fit_clearance_chords: float
+    left: LinearFit
+    right: LinearFit
+    table: TableDoc
+    band_chords: tuple[float, float] = DEFAULT_BAND_CHORDS
+    bias_response: BiasDoc | None = None
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class BoundDoc:
+    loaded_by: HalfStroke
+    free_a: tuple[float, ...]
+    strike_a: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class WallDoc:
+    format: str
+    bound_fraction: float
+    voltages_v: tuple[float, ...]
+    left: WingHalvesDoc
+    right: WingHalvesDoc
+    clearance_chords: float = FIT_CLEARANCE_CHORDS
+    wall_distances_m: tuple[float, ...] = ()
+    source: str = ""
+
+
+def read_doc(cls: type, path: str | Path, expected_format: str) -> Any:
+    """The JSON file at ``path`` as the document dataclass ``cls`` (its format checked)."""
     file = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as err:
-        raise ConfigError(file, WHOLE_FILE, f"cannot read file: {err.strerror or err}") from err
-    except UnicodeDecodeError as err:
-        raise ConfigError(file, WHOLE_FILE, f"not UTF-8 text: {err}") from err
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise ConfigError(file, WHOLE_FILE, f"not valid JSON: {err}") from err
-    if not isinstance(data, dict):
-        raise ConfigError(file, WHOLE_FILE, "must hold a JSON object")
-    return data
+    doc = build_dataclass(cls, read_json(path), file, extra_keys=True)
+    if doc.format != expected_format:
+        raise ConfigError(file, "format", f"must be {expected_format!r}, not {doc.format!r}")
+    return doc
 
 
-def _get(table: Mapping[str, Any], name: str, file: str, prefix: str) -> Any:
-    key = f"{prefix}.{name}" if prefix else name
-    if not isinstance(table, Mapping):
-        raise ConfigError(file, prefix or WHOLE_FILE, "must be an object")
-    if name not in table:
-        raise ConfigError(file, key, "missing")
-    return table[name]
-
-
-def _number(value: Any, file: str, key: str, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(file, key, f"must be a number, not {json.dumps(value)}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ConfigError(file, key, "must be finite")
-    if positive and value <= 0.0:
-        raise ConfigError(file, key, f"must be positive, not {value:g}")
-    return value
-
-
-def _numbers(value: Any, file: str, key: str, increasing: bool = False) -> tuple[float, ...]:
-    if not isinstance(value, list) or len(value) < 2:
-        raise ConfigError(file, key, "must be a list of at least two numbers")
-    out = tuple(_number(v, file, f"{key}[{i}]") for i, v in enumerate(value))
-    if increasing and any(b <= a for a, b in pairwise(out)):
-        raise ConfigError(file, key, "must be strictly increasing")
-    return out
-
-
-def _fit(table: Any, file: str, key: str) -> LinearFit:
-    slope = _number(_get(table, "slope_a_per_v", file, key), file, f"{key}.slope_a_per_v")
-    intercept = _number(_get(table, "intercept_a", file, key), file, f"{key}.intercept_a")
-    return LinearFit(slope, intercept)
-
-
-def _check_format(data: Mapping[str, Any], expected: str, file: str) -> None:
-    fmt = _get(data, "format", file, "")
-    if fmt != expected:
-        raise ConfigError(file, "format", f"must be {expected!r}, not {json.dumps(fmt)}")
-
-
-def _source(data: Mapping[str, Any], file: str) -> str:
-    source = data.get("source", "")
-    if not isinstance(source, str):
-        raise ConfigError(file, "source", "must be a string")
-    return source
+def halves(doc: WingHalvesDoc, hint: Any, file: str, key: str) -> dict[HalfStroke, Any]:
+    """Each half-stroke's table of one wing, checked against ``hint``."""
+    return {
+        half: check_value(
+            getattr(doc, half.value), hint, file, f"{key}.{half.value}", extra_keys=True
+        )
+        for half in HalfStroke
+    }
 
 
 # --- drive bias --------------------------------------------------------------------------------
@@ -212,31 +231,20 @@ class BiasResponse:
         return out
 
     @classmethod
-    def from_json(cls, table: Any, file: str, key: str) -> BiasResponse:
-        volts = _numbers(_get(table, "voltages_v", file, key), file, f"{key}.voltages_v", True)
-        biases = _numbers(_get(table, "biases_v", file, key), file, f"{key}.biases_v", True)
+    def from_doc(cls, doc: BiasDoc, file: str, key: str) -> BiasResponse:
+        check_increasing(doc.voltages_v, file, f"{key}.voltages_v")
+        check_increasing(doc.biases_v, file, f"{key}.biases_v")
+        shape, what = (len(doc.voltages_v), len(doc.biases_v)), ("voltage", "bias")
         shifts = {}
         for wing in Wing:
-            for half in HalfStroke:
-                sub = f"{key}.{wing.value}.{half.value}"
-                rows = _get(_get(table, wing.value, file, key), half.value, file, sub)
-                if not isinstance(rows, list) or len(rows) != len(volts):
-                    raise ConfigError(file, sub, f"must hold {len(volts)} rows, one per voltage")
-                grid = []
-                for j, row in enumerate(rows):
-                    values = _numbers(row, file, f"{sub}[{j}]")
-                    if len(values) != len(biases):
-                        raise ConfigError(
-                            file, f"{sub}[{j}]", f"must hold {len(biases)} values, one per bias"
-                        )
-                    grid.append(values)
-                shifts[wing, half] = tuple(grid)
-        return cls(volts, biases, shifts)
+            sub = f"{key}.{wing.value}"
+            for half, grid in halves(getattr(doc, wing.value), GRID, file, sub).items():
+                check_grid(grid, shape, what, file, f"{sub}.{half.value}")
+                shifts[wing, half] = grid
+        return cls(doc.voltages_v, doc.biases_v, shifts)
 
 
 # --- ground ----------------------------------------------------------------------------------
-# the paper's fit clearance: the 3.3 c̄ thresholds, and where the wall calibration was made
-FIT_CLEARANCE_CHORDS = 3.3
 
 
 @dataclass(frozen=True)
@@ -302,55 +310,35 @@ class GroundCalibration:
     @classmethod
     def load(cls, path: str | Path) -> GroundCalibration:
         file = str(path)
-        data = _read_json(path)
-        _check_format(data, GROUND_FORMAT, file)
-        chord = _number(_get(data, "chord_m", file, ""), file, "chord_m", positive=True)
-        at = _number(
-            _get(data, "fit_clearance_chords", file, ""), file, "fit_clearance_chords", True
-        )
-        left = _fit(_get(data, "left", file, ""), file, "left")
-        right = _fit(_get(data, "right", file, ""), file, "right")
-        band = _numbers(data.get("band_chords", list(DEFAULT_BAND_CHORDS)), file, "band_chords")
-        if len(band) != 2 or not 0.0 < band[0] < band[1]:
+        doc: GroundDoc = read_doc(GroundDoc, path, GROUND_FORMAT)
+        for key in ("chord_m", "fit_clearance_chords"):
+            check_positive(getattr(doc, key), file, key)
+        band, table = doc.band_chords, doc.table
+        if not 0.0 < band[0] < band[1]:
             raise ConfigError(file, "band_chords", "must be [low, high] with 0 < low < high")
-        table = _get(data, "table", file, "")
-        volts = _numbers(_get(table, "voltages_v", file, "table"), file, "table.voltages_v", True)
-        chords = _numbers(
-            _get(table, "clearances_chords", file, "table"), file, "table.clearances_chords", True
-        )
-        if chords[0] <= 0.0:
-            raise ConfigError(file, "table.clearances_chords", "must be positive")
+        check_increasing(table.voltages_v, file, "table.voltages_v")
+        check_increasing(table.clearances_chords, file, "table.clearances_chords")
+        chords = table.clearances_chords
+        check_positive(chords[0], file, "table.clearances_chords")
         if not (chords[0] <= band[0] and band[1] <= chords[-1]):
             raise ConfigError(file, "band_chords", "must lie inside the table's clearances")
-        grids = []
+        shape = (len(table.voltages_v), len(chords))
         for name in ("current_left_a", "current_right_a"):
-            rows = _get(table, name, file, "table")
-            key = f"table.{name}"
-            if not isinstance(rows, list) or len(rows) != len(volts):
-                raise ConfigError(file, key, f"must hold {len(volts)} rows, one per voltage")
-            grid = []
-            for j, row in enumerate(rows):
-                values = _numbers(row, file, f"{key}[{j}]")
-                if len(values) != len(chords):
-                    raise ConfigError(
-                        file, f"{key}[{j}]", f"must hold {len(chords)} values, one per clearance"
-                    )
-                grid.append(values)
-            grids.append(tuple(grid))
-        bias = data.get("bias_response")
-        response = None if bias is None else BiasResponse.from_json(bias, file, "bias_response")
+            grid = getattr(table, name)
+            check_grid(grid, shape, ("voltage", "clearance"), file, f"table.{name}")
+        bias = doc.bias_response
         return cls(
-            chord,
-            at,
-            left,
-            right,
-            volts,
+            doc.chord_m,
+            doc.fit_clearance_chords,
+            doc.left,
+            doc.right,
+            table.voltages_v,
             chords,
-            grids[0],
-            grids[1],
-            (band[0], band[1]),
-            response,
-            _source(data, file),
+            table.current_left_a,
+            table.current_right_a,
+            band,
+            None if bias is None else BiasResponse.from_doc(bias, file, "bias_response"),
+            doc.source,
         )
 
     @classmethod
@@ -443,49 +431,34 @@ class WallBounds:
     @classmethod
     def load(cls, path: str | Path) -> WallBounds:
         file = str(path)
-        data = _read_json(path)
-        _check_format(data, WALL_FORMAT, file)
-        fraction = _number(_get(data, "bound_fraction", file, ""), file, "bound_fraction")
-        if not 0.0 < fraction < 1.0:
+        doc: WallDoc = read_doc(WallDoc, path, WALL_FORMAT)
+        if not 0.0 < doc.bound_fraction < 1.0:
             raise ConfigError(file, "bound_fraction", "must lie strictly between 0 and 1")
-        volts = _numbers(_get(data, "voltages_v", file, ""), file, "voltages_v", True)
+        volts = doc.voltages_v
+        check_increasing(volts, file, "voltages_v")
         entries = []
         for wing in Wing:
-            for half in HalfStroke:
+            for half, bound in halves(getattr(doc, wing.value), BoundDoc, file, wing.value).items():
                 key = f"{wing.value}.{half.value}"
-                table = _get(_get(data, wing.value, file, ""), half.value, file, wing.value)
-                columns = []
                 for name in ("free_a", "strike_a"):
-                    values = _numbers(_get(table, name, file, key), file, f"{key}.{name}")
-                    if len(values) != len(volts):
+                    if len(getattr(bound, name)) != len(volts):
                         raise ConfigError(
                             file, f"{key}.{name}", f"must hold {len(volts)} values, one per voltage"
                         )
-                    columns.append(values)
-                if any(s <= f for f, s in zip(*columns, strict=True)):
+                if any(s <= f for f, s in zip(bound.free_a, bound.strike_a, strict=True)):
                     raise ConfigError(
                         file, f"{key}.strike_a", "each strike current must exceed the free one"
                     )
-                loaded = _get(table, "loaded_by", file, key)
-                try:
-                    loaded_by = HalfStroke(loaded)
-                except ValueError:
-                    raise ConfigError(
-                        file, f"{key}.loaded_by", f"must be 'forward' or 'backward', not {loaded!r}"
-                    ) from None
-                entries.append(HalfStrokeBound(volts, columns[0], columns[1], loaded_by))
-        distances = tuple(
-            _number(d, file, f"wall_distances_m[{i}]", positive=True)
-            for i, d in enumerate(data.get("wall_distances_m", []))
-        )
+                entries.append(
+                    HalfStrokeBound(volts, bound.free_a, bound.strike_a, bound.loaded_by)
+                )
+        check_positive(doc.wall_distances_m, file, "wall_distances_m")
         return cls(
             *entries,
-            bound_fraction=fraction,
-            clearance_chords=_number(
-                data.get("clearance_chords", FIT_CLEARANCE_CHORDS), file, "clearance_chords"
-            ),
-            wall_distances_m=distances,
-            source=_source(data, file),
+            bound_fraction=doc.bound_fraction,
+            clearance_chords=doc.clearance_chords,
+            wall_distances_m=doc.wall_distances_m,
+            source=doc.source,
         )
 
     @classmethod

@@ -32,8 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from flapnav.config import ConfigError
-from flapnav.flight.calibration import _check_format, _get, _number, _read_json, _source
+from flapnav.config import ConfigError, check_keys, check_positive, check_table, check_value
+from flapnav.flight.calibration import WingHalvesDoc, halves, read_doc
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 from flapnav.logs import write_json_atomic
 
@@ -63,6 +63,27 @@ def features(
     body = (0.0,) * RATE_FEATURES if rates is None else (*rates[0], *rates[1])
     step = 0.0 if previous is None else stats.left.bias_v - previous.left.bias_v
     return (*(float(r) for r in body), stats.left.amplitude_v - stats.right.amplitude_v, step)
+
+
+@dataclass(frozen=True)
+class PairDoc:
+    """One wing and half-stroke of ``flight_model.json``."""
+
+    coefficients: Any  # an object keyed by FEATURES
+    residual_rise: float
+    free_rise: float
+
+
+@dataclass(frozen=True)
+class FlightModelDoc:
+    """The shape of ``flight_model.json``."""
+
+    format: str
+    features: tuple[str, ...]
+    wingbeats: int
+    left: WingHalvesDoc
+    right: WingHalvesDoc
+    source: str = ""
 
 
 @dataclass(frozen=True)
@@ -112,28 +133,21 @@ class FlightModel:
     @classmethod
     def load(cls, path: str | Path) -> FlightModel:
         file = str(path)
-        data = _read_json(path)
-        _check_format(data, FORMAT, file)
-        listed = _get(data, "features", file, "")
-        if listed != list(FEATURES):
+        doc: FlightModelDoc = read_doc(FlightModelDoc, path, FORMAT)
+        if list(doc.features) != list(FEATURES):
             raise ConfigError(file, "features", f"must be {list(FEATURES)}")
-        wingbeats = _number(_get(data, "wingbeats", file, ""), file, "wingbeats")
+        check_positive(doc.wingbeats, file, "wingbeats")
         coefficients, residual, free = {}, {}, {}
-        for wing, half in PAIRS:
-            key = f"{wing.value}.{half.value}"
-            table = _get(_get(data, wing.value, file, ""), half.value, file, wing.value)
-            coef = _get(table, "coefficients", file, key)
-            coefficients[wing, half] = tuple(
-                _number(_get(coef, name, file, f"{key}.coefficients"), file, f"{key}.{name}")
-                for name in FEATURES
-            )
-            residual[wing, half] = _number(
-                _get(table, "residual_rise", file, key), file, f"{key}.residual_rise"
-            )
-            free[wing, half] = _number(
-                _get(table, "free_rise", file, key), file, f"{key}.free_rise"
-            )
-        return cls(coefficients, residual, free, int(wingbeats), _source(data, file))
+        for wing in Wing:
+            for half, entry in halves(getattr(doc, wing.value), PairDoc, file, wing.value).items():
+                key = f"{wing.value}.{half.value}.coefficients"
+                table = check_table(entry.coefficients, file, key)
+                check_keys(table, FEATURES, FEATURES, file, key)
+                coefficients[wing, half] = tuple(
+                    check_value(table[name], float, file, f"{key}.{name}") for name in FEATURES
+                )
+                residual[wing, half], free[wing, half] = entry.residual_rise, entry.free_rise
+        return cls(coefficients, residual, free, doc.wingbeats, doc.source)
 
     @classmethod
     def default(cls) -> FlightModel:
