@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from flapnav.params_check import check_params
 
 Vec3 = tuple[float, float, float]
 Inertia6 = tuple[float, float, float, float, float, float]
@@ -488,4 +489,4 @@ def load_params(path: str | Path | None = None) -> RobotParams:
     if path is None:
         return params
     table = read_toml(path)
-    return override_dataclass(params, table, file=str(path))
+    return check_params(override_dataclass(params, table, file=str(path)), str(path))
