@@ -4,6 +4,7 @@ flight is ``reached_goal`` only when the truth says it flew to its goal."""
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import os
@@ -156,3 +157,24 @@ def test_the_module_runs_as_the_command():
         [sys.executable, "-m", "flapnav.cli", "--version"], capture_output=True, text=True
     )
     assert done.returncode == 0 and done.stdout.startswith("flapnav ")
+
+
+def _parsers(parser):
+    """The parser and every subcommand's parser below it, with their names."""
+    yield parser.prog, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                yield from _parsers(child)
+
+
+def test_every_option_of_every_command_says_what_it_is():
+    from flapnav.cli import build_parser
+
+    undocumented = [
+        f"{prog} {action.option_strings or action.dest}"
+        for prog, parser in _parsers(build_parser())
+        for action in parser._actions
+        if not action.help and not isinstance(action, argparse._SubParsersAction)
+    ]
+    assert undocumented == []
