@@ -112,6 +112,31 @@ time_limit_s = 5.0
     assert any("start lies" in p for p in found)
 
 
+def test_a_ramp_met_from_its_high_edge_is_a_ledge_not_terrain() -> None:
+    ramp = generate_world("terrain", 0).source_text.split("[mission]")[1]
+    text = (
+        """
+name = "downhill"
+[[box]]
+name = "ramp"
+center = [0.4, 0.0, 0.03]
+size = [0.3, 0.4, 0.01]
+euler_deg = [0.0, -20.0, 180.0]
+[mission]
+"""
+        + ramp
+    )
+    world = parse_world(text, "<downhill>")
+    # the plank's high edge faces the start: the line from the start meets first its lower
+    # corner, 0.15 sin 20 - 0.005 cos 20 above the centre, then the steep end face up to the
+    # upper corner, 0.005 cos 20 higher
+    lower = 0.03 + 0.15 * math.sin(math.radians(20.0)) - 0.005 * math.cos(math.radians(20.0))
+    assert lower <= flyable.largest_step_up_m(world) <= lower + 0.01 * math.cos(math.radians(20.0))
+    assert any("rises" in p for p in flyable.problems(world))
+    uphill = parse_world(text.replace("180.0]", "0.0]"), "<uphill>")
+    assert flyable.largest_step_up_m(uphill) < 0.002
+
+
 RAMP_WORLD = """
 name = "hand"
 [[box]]

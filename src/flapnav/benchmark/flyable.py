@@ -9,6 +9,7 @@ length sets the time limit the generator writes and the check accepts.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -40,9 +41,14 @@ GRID_MARGIN_M = 0.4  # the grid reaches this far beyond the start, the goal and 
 # built-in flights; a world must allow at least this plus the free path at cruise speed
 MIN_OVERHEAD_S = 10.0
 MIN_ROUTE_SLACK = 1.5
+# along the straight line from start to goal the terrain may rise by at most this at once:
+# the benchmark's steps (issue 20: up to 3 cm); a taller ledge (a ramp met from its high
+# edge, or from its side high up) stands at the torso's height, 5 cm above the ground
+MAX_STEP_UP_M = 0.03
+PROFILE_STEP_M = 0.002  # the profile's spacing: a 25 degree slope rises 0.9 mm in it
 MAX_GUST_M_S = 1.0  # the benchmark's range (issue 20): gusts up to 1 m/s
 MAX_DROPOUT_S = 2.0  # motion-capture dropouts up to 2 s
-_RANGE_TOLERANCE = 1e-6
+_RANGE_TOLERANCE = 1e-4  # the world files' 5 decimals, with room
 
 
 def box_corners_m(box: Box) -> np.ndarray:
@@ -152,6 +158,19 @@ def free_path(world: World) -> FreePath:
     return FreePath(float(distance[target]))
 
 
+def largest_step_up_m(world: World) -> float:
+    """The largest rise (m) of the terrain (boxes that are not obstacles, and the floor)
+    between neighbouring points PROFILE_STEP_M apart on the line from start to goal."""
+    from flapnav.benchmark.score import surface_below_m
+
+    terrain = dataclasses.replace(world, boxes=tuple(b for b in world.boxes if not is_obstacle(b)))
+    start, goal = np.asarray(world.mission.start_m), np.asarray(world.mission.goal_m)
+    count = max(2, int(np.ceil(np.linalg.norm(goal - start) / PROFILE_STEP_M)) + 1)
+    points = start + np.linspace(0.0, 1.0, count)[:, None] * (goal - start)
+    height = surface_below_m(terrain, points, np.full(count, np.inf))
+    return float(np.max(np.diff(height), initial=0.0))
+
+
 def _box_distance_m(box: Box, point: tuple[float, float]) -> float:
     return float(distance_to_polygon_m(np.array([point]), footprint_m(box))[0])
 
@@ -181,6 +200,12 @@ def problems(world: World, path: FreePath | None = None) -> list[str]:
                 f"time limit {mission.time_limit_s:g} s is under the {needed:.1f} s a "
                 f"{path.length_m:.2f} m free path needs"
             )
+    rise = largest_step_up_m(world)
+    if rise > MAX_STEP_UP_M + _RANGE_TOLERANCE:
+        found.append(
+            f"the terrain rises {100 * rise:.1f} cm at once on the way to the goal, over "
+            f"{100 * MAX_STEP_UP_M:.0f} cm"
+        )
     for k, gust in enumerate(world.gusts):
         speed = float(np.linalg.norm(gust.velocity_m_s))
         if speed > MAX_GUST_M_S + _RANGE_TOLERANCE:
