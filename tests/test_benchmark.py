@@ -22,6 +22,7 @@ from flapnav.benchmark.generate import RANGES, WorldKind, generate_world
 from flapnav.benchmark.run import SPLIT_SEEDS, Split, benchmark, entries_for
 from flapnav.benchmark.score import (
     BOTH_WINGS_S,
+    STRIKE_FOUNDED_S,
     TRUTH_COLUMNS,
     Outcome,
     distance_to_box_surface_m,
@@ -251,7 +252,11 @@ def test_crash_and_first_touch_by_hand(tmp_path: Path) -> None:
     _write_flight(tmp_path / "one", PLATFORM_WORLD, truth, sensed)
     score = score_flight(tmp_path / "one")
     assert score.first_touch.direction == "back-left" and score.first_touch.t_s == t[k]
-    assert score.strike_direction_right is True
+    assert score.strike_direction_right is True and score.unfounded_strikes == 0
+    late_strike = {"t": 5.0 + STRIKE_FOUNDED_S + 0.1, "x": 0, "y": 0, "z": 0, "direction": "front"}
+    sensed_late = {"terrain": [], "obstacles": [*sensed["obstacles"], late_strike]}
+    _write_flight(tmp_path / "late", PLATFORM_WORLD, truth, sensed_late)
+    assert score_flight(tmp_path / "late").unfounded_strikes == 1
 
     both = dict(truth)
     both["contact_wing_right"] = right.copy()
@@ -285,6 +290,7 @@ def test_wilson_interval_and_rates_by_hand(tmp_path: Path) -> None:
     _write_flight(tmp_path / "b", open_floor, _straight_truth(0.5), {"terrain": []}, "time_limit")
     rows = group_summary([score_flight(tmp_path / "a"), score_flight(tmp_path / "b")])
     assert rows["false_collisions_per_min"] == pytest.approx(2 / (40.0 / 60.0))  # 2 in 40 s
+    assert rows["unfounded_strikes_per_min"] == pytest.approx(3.0)  # no touch at all
     assert rows["success_rate"] == 0.5 and rows["disagreements_with_metrics"] == 0
     assert rows["obstacle_error_median_m"] is None  # nothing to strike: no obstacle error
 

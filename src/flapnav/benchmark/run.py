@@ -246,10 +246,47 @@ def benchmark(
     summary = summaries.summarize(
         [e.group for e in entries], [e.name for e in entries], scores, statuses, run_config
     )
+    write_json_atomic(out / SUMMARY_FILE, summary)
     summaries.benchmark_figures(
         summary, [e.world for e in entries], [e.group for e in entries], out
     )
-    write_json_atomic(out / SUMMARY_FILE, summary)
     if stopped is not None:
         raise stopped
     return BenchmarkResult(out, entries, scores, summary, len(todo), wall)
+
+
+def rescore(out_dir: str | Path) -> dict[str, Any]:
+    """Score a benchmark folder's flights again, with the worlds they flew (their
+    ``world.toml``), and rewrite its summary and figures; nothing is flown. For a folder
+    whose worlds a later generator no longer draws, or after a change to the scorer."""
+    out = Path(out_dir)
+    try:
+        config = json.loads((out / CONFIG_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError) as err:
+        raise ConfigError(str(out / CONFIG_FILE), "-", f"no benchmark here: {err}") from None
+    kinds = list(config.get("kinds") or [])
+
+    def place(folder: Path) -> tuple[int, str]:
+        group = folder.name.rsplit("-", 1)[0]
+        return (kinds.index(group) if group in kinds else len(kinds), folder.name)
+
+    folders = sorted(
+        (p for p in (out / "flights").iterdir() if (p / "world.toml").exists()), key=place
+    )
+    worlds = [load_world(p / "world.toml") for p in folders]
+    groups = [p.name.rsplit("-", 1)[0] for p in folders]
+    scores = [score_flight(p, w) for p, w in zip(folders, worlds, strict=True)]
+    statuses = [_read_status(p) for p in folders]
+    summary = summaries.summarize(
+        groups, [p.name for p in folders], scores, statuses, {**config, "rescored": True}
+    )
+    write_json_atomic(out / SUMMARY_FILE, summary)
+    summaries.benchmark_figures(summary, worlds, groups, out)
+    return summary
+
+
+def _read_status(run_dir: Path) -> str:
+    try:
+        return str(json.loads((run_dir / "metrics.json").read_text(encoding="utf-8"))["status"])
+    except (OSError, ValueError, KeyError):
+        return "not_run"

@@ -11,6 +11,7 @@ flight's own ``metrics.json`` scoring. Its definitions (``docs/benchmark.md``):
 - terrain error: believed ground height minus the true height of the highest surface below
   the sample that lies under the robot's true body there (walls beside it do not count);
 - obstacle error: distance from a believed strike point to the nearest box surface;
+- unfounded strike: a sensed strike with no true wing touch in the second before it;
 - the first true touch: the first wing contact once airborne, by one wing or both (the other
   within :data:`BOTH_WINGS_S`), in the front or back half-stroke (the touching wing's stroke
   angle: positive ahead).
@@ -39,6 +40,10 @@ WINGBEAT_S = 1.0 / 34.0  # the Hummingbird flaps at about 34 Hz
 # a wall met squarely is reached by the second wing within two wingbeats of the first
 BOTH_WINGS_S = 2.0 * WINGBEAT_S
 AIRBORNE_RISE_M = 0.01  # truly airborne once the body is 1 cm above where it rested
+# a sensed strike is founded when a wing truly touched within this long before it: the
+# detector judges a touch over about six wingbeats and navigation confirms it within a few
+# more; 1 s is 34 wingbeats
+STRIKE_FOUNDED_S = 1.0
 TRUTH_COLUMNS = (
     "t_s",
     "x_m",
@@ -83,6 +88,7 @@ class FlightScore:
     terrain_errors_m: tuple[float, ...]
     obstacle_errors_m: tuple[float, ...]
     sensed_strikes: int
+    unfounded_strikes: int  # sensed with no true wing touch in the STRIKE_FOUNDED_S before
     first_touch: Touch | None
     first_sensed: str | None
     first_sensed_t_s: float | None
@@ -226,6 +232,19 @@ def first_touch(truth: dict) -> Touch | None:
     return Touch(half + side, float(t[k]))
 
 
+def unfounded_strikes(truth: dict, obstacles: list[dict]) -> int:
+    """How many sensed strikes had no true wing touch in the STRIKE_FOUNDED_S before them."""
+    t = truth["t_s"]
+    touching = (truth["contact_wing_left"] > 0.5) | (truth["contact_wing_right"] > 0.5)
+    touch_t = t[touching]
+    count = 0
+    for obstacle in obstacles:
+        k = np.searchsorted(touch_t, float(obstacle["t"]), side="right")
+        if k == 0 or float(obstacle["t"]) - touch_t[k - 1] > STRIKE_FOUNDED_S:
+            count += 1
+    return count
+
+
 def read_truth(log_path: Path) -> dict[str, np.ndarray]:
     """The truth columns of a flight log (``TRUTH_COLUMNS``) as arrays."""
     table = pq.read_table(log_path, columns=list(TRUTH_COLUMNS))
@@ -253,7 +272,7 @@ def score_flight(run_dir: Path, world: World | None = None) -> FlightScore:
         truth = None
     if truth is None or truth["t_s"].size == 0:
         return FlightScore(
-            Outcome.NO_FLIGHT, False, None, 0.0, (), (), len(obstacles), None, None, None,
+            Outcome.NO_FLIGHT, False, None, 0.0, (), (), len(obstacles), 0, None, None, None,
             has_boxes, reported,
         )  # fmt: skip
     did_crash = crashed(truth)
@@ -274,6 +293,7 @@ def score_flight(run_dir: Path, world: World | None = None) -> FlightScore:
         terrain_errors_m=tuple(terrain_errors_m(world, flight_map.get("terrain") or [], truth)),
         obstacle_errors_m=tuple(obstacle_errors_m(world, obstacles)),
         sensed_strikes=len(obstacles),
+        unfounded_strikes=unfounded_strikes(truth, obstacles),
         first_touch=first_touch(truth),
         first_sensed=obstacles[0]["direction"] if obstacles else None,
         first_sensed_t_s=float(obstacles[0]["t"]) if obstacles else None,

@@ -3,7 +3,8 @@
 Per group of flights (all, and each kind): success and crash rates with 95 % Wilson score
 intervals, the pooled terrain RMSE over every terrain sample, the median and 90th percentile
 of every strike point's obstacle error, false collisions per minute over the flights whose
-world holds nothing to strike, and the share of first sensed strikes that named the wing(s)
+world holds nothing to strike, unfounded strikes (no true touch in the second before) per
+minute over every flight, and the share of first sensed strikes that named the wing(s)
 and half-stroke of the first true touch, with its interval.
 """
 
@@ -31,6 +32,7 @@ SUMMARY_KEYS = (
     "obstacle_error_median_m",
     "obstacle_error_p90_m",
     "false_collisions_per_min",
+    "unfounded_strikes_per_min",
     "strike_direction_accuracy",
     "strike_direction_ci95",
 )
@@ -44,7 +46,9 @@ def wilson_interval(successes: int, n: int, z: float = Z_95) -> list[float] | No
     denominator = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denominator
     half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4 * n * n)) / denominator
-    return [max(0.0, centre - half), min(1.0, centre + half)]
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == n else min(1.0, centre + half)
+    return [low, high]
 
 
 def _rate(k: int, n: int) -> float | None:
@@ -62,6 +66,8 @@ def group_summary(scores: Sequence[FlightScore]) -> dict[str, Any]:
     )
     empty = [s for s in scores if not s.has_boxes and s.outcome != Outcome.NO_FLIGHT]
     empty_min = sum(s.flight_time_s for s in empty) / 60.0
+    flown = [s for s in scores if s.outcome != Outcome.NO_FLIGHT]
+    flown_min = sum(s.flight_time_s for s in flown) / 60.0
     judged = [s.strike_direction_right for s in scores if s.strike_direction_right is not None]
     right = sum(judged)
     touched = [s for s in scores if s.first_touch is not None]
@@ -83,6 +89,10 @@ def group_summary(scores: Sequence[FlightScore]) -> dict[str, Any]:
         ),
         "false_collision_flights": len(empty),
         "false_collision_minutes": empty_min,
+        "unfounded_strikes_per_min": (
+            sum(s.unfounded_strikes for s in flown) / flown_min if flown_min > 0 else None
+        ),
+        "unfounded_strikes": sum(s.unfounded_strikes for s in flown),
         "strike_direction_accuracy": _rate(right, len(judged)),
         "strike_direction_ci95": wilson_interval(right, len(judged)),
         "strike_direction_flights": len(judged),
@@ -109,6 +119,7 @@ def _flight_row(group: str, name: str, score: FlightScore, status: str) -> dict[
         "terrain_samples": len(score.terrain_errors_m),
         "obstacle_error_median_m": float(np.median(obstacles)) if obstacles.size else None,
         "sensed_strikes": score.sensed_strikes,
+        "unfounded_strikes": score.unfounded_strikes,
         "first_touch": score.first_touch.direction if score.first_touch else None,
         "first_touch_t_s": score.first_touch.t_s if score.first_touch else None,
         "first_sensed": score.first_sensed,
@@ -150,7 +161,7 @@ def _bars(ax, labels, values, intervals, colour: str, ylabel: str) -> None:
             ax.errorbar(
                 x[k],
                 heights[k],
-                yerr=[[heights[k] - interval[0]], [interval[1] - heights[k]]],
+                yerr=[[max(0.0, heights[k] - interval[0])], [max(0.0, interval[1] - heights[k])]],
                 color="k",
                 capsize=4,
             )
