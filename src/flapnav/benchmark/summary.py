@@ -194,7 +194,14 @@ def benchmark_figures(
         (axes[2], "strike_direction", "tab:purple", "first strike direction right"),
     ):
         value_key = f"{key}_rate" if key != "strike_direction" else "strike_direction_accuracy"
-        _bars(ax, n, [r[value_key] for r in rows], [r[f"{key}_ci95"] for r in rows], colour, "rate")
+        labels_n = n
+        if key == "strike_direction":
+            labels_n = [
+                f"{label}\n(n={row['strike_direction_flights']})"
+                for label, row in zip(labels, rows, strict=True)
+            ]
+        values, intervals = [r[value_key] for r in rows], [r[f"{key}_ci95"] for r in rows]
+        _bars(ax, labels_n, values, intervals, colour, "rate")
         ax.set_ylim(0.0, 1.05)
         ax.set_title(f"{title}, 95 % Wilson", fontsize=9)
     fig.suptitle(f"benchmark {summary.get('split')}: {summary['flights']} flights")
