@@ -8,6 +8,7 @@ runner's bookkeeping needs; the scorer is checked on hand-built logs.
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import json
 import math
 from pathlib import Path
@@ -341,6 +342,15 @@ def test_bad_command_lines_write_nothing(tmp_path: Path, capsys, args: list[str]
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_ray_without_ray_writes_nothing(tmp_path: Path, capsys) -> None:
+    if importlib.util.find_spec("ray") is not None:
+        pytest.skip("Ray is installed here")
+    out = tmp_path / "out"
+    args = ["benchmark", "--kinds", "gust", "--per-kind", "1", "--split", "dev"]
+    assert main([*args, "--backend", "ray", "--out", str(out)]) == 2
+    assert "pip install" in capsys.readouterr().err and not out.exists()
 
 
 def test_an_output_file_in_the_way_is_refused(tmp_path: Path, capsys) -> None:

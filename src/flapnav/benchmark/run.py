@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import enum
 import hashlib
+import importlib.util
 import json
 import os
 import time
@@ -40,6 +41,7 @@ from flapnav.config import ConfigError
 from flapnav.experiments.flight import FlightOptions
 from flapnav.experiments.sweep import (
     BACKENDS,
+    RayUnavailableError,
     TrialFn,
     TrialSpec,
     _outcome_on_disk,
@@ -197,6 +199,10 @@ def benchmark(
     kind_names = [WorldKind(k).value for k in kinds] if suite is None else []
     if suite is None and not kind_names:
         raise ConfigError("benchmark()", "kinds", "name at least one kind")
+    if backend == "ray" and importlib.util.find_spec("ray") is None:
+        raise RayUnavailableError(
+            "the ray backend needs Ray: install the extra with `pip install 'flapnav[ray]'`"
+        )
     out = check_output_dir(out_dir, RUN_KIND)
     entries = entries_for(kind_names, per_kind, split, suite)
     config = _config(entries, kind_names, per_kind, split, suite, randomize)
