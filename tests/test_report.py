@@ -36,12 +36,26 @@ def test_run_report_has_the_metrics_and_every_figure(tmp_path: Path) -> None:
     page = path.read_text(encoding="utf-8")
     _assert_self_contained(page)
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert f"<th>status</th><td>{metrics['status']}</td>" in page
-    assert "<th>seed</th>" in page and "flight_time_s" in page
+    # the verdict leads: the status before any figure, then every metric under its label
+    assert page.index(f'<p class="status">{metrics["status"]}</p>') < page.index("<img")
+    assert "<th>seed</th>" in page and "<th>flight time (s)</th>" in page
     images = _embedded_images(page)
     assert len(images) == len(figures)
-    assert images == [p.read_bytes() for p in figures]
+    # the flight's own figures in reading order: where it went, then how high, then currents
+    order = [p.stem for p in figures]
+    first = ["trajectory", "altitude", "currents"]
+    shown = sorted(order, key=lambda name: first.index(name) if name in first else len(first))
+    assert images == [(tmp_path / f"{name}.png").read_bytes() for name in shown]
     assert all(image.startswith(PNG_SIGNATURE) for image in images)
+
+
+def test_a_stand_folder_gets_its_own_page(tmp_path: Path) -> None:
+    out = tmp_path / "stand"
+    assert main(["stand", "--wingbeats", "6", "--out", str(out)]) == 0
+    assert main(["report", str(out)]) == 0
+    page = (out / "report.html").read_text(encoding="utf-8")
+    assert "flapnav stand" in page and "sweep" not in page and "None" not in page
+    assert len(_embedded_images(page)) == 1
 
 
 def test_sweep_report_has_the_summary_and_the_trials(tmp_path: Path) -> None:
@@ -50,7 +64,8 @@ def test_sweep_report_has_the_summary_and_the_trials(tmp_path: Path) -> None:
     assert main(["report", str(tmp_path)]) == 0
     page = (tmp_path / "report.html").read_text(encoding="utf-8")
     _assert_self_contained(page)
-    assert "success rate" in page and '<th>time_limit</th><td class="num">2</td>' in page
+    # a second is too short to take off: out of time on the pad
+    assert "success rate" in page and '<th>no_takeoff</th><td class="num">2</td>' in page
     assert "terrain_rmse_m" in page and "p90" in page
     summary = json.loads((tmp_path / "summary.json").read_text())
     for row in summary["per_trial"]:
@@ -59,6 +74,6 @@ def test_sweep_report_has_the_summary_and_the_trials(tmp_path: Path) -> None:
 
 
 def test_not_a_run_folder(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match="neither a run folder"):
+    with pytest.raises(ConfigError, match="holds no flapnav run"):
         report(tmp_path)
     assert main(["report", str(tmp_path)]) == 2

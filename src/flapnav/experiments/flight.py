@@ -22,6 +22,9 @@ import numpy as np
 import flapnav
 from flapnav.argtypes import MAX_SEED, MAX_SIM_S
 from flapnav.config import ConfigError
+from flapnav.experiments.figures import flight_figures, merged_map_figure
+from flapnav.experiments.mapping import merge_maps
+from flapnav.experiments.scoring import obstacle_errors_m, terrain_errors_m
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.config import FlightParams
 from flapnav.flight.inflight import FlightModel
@@ -242,8 +245,6 @@ def fly(
     metrics.update(map_metrics(flight_map, world))
     write_json_atomic(out_dir / "map.json", flight_map)
     if options.figures:
-        from flapnav.experiments.figures import flight_figures
-
         flight_figures(columns, world, plan, out_dir, flight_map)
     write_json_atomic(out_dir / "metrics.json", metrics)  # last: its presence means complete
     if failure is not None:
@@ -323,9 +324,6 @@ def fly_many(
     their merged map (map.json) and its figure (merged_map.png) in out_dir."""
     from dataclasses import replace as _replace
 
-    from flapnav.experiments.figures import merged_map_figure
-    from flapnav.experiments.mapping import merge_maps
-
     options = options or FlightOptions()
     out_dir = claim_output_dir(out_dir, "flights")
     results = []
@@ -364,8 +362,6 @@ def build_map(mission: Mission, software: FlightSoftware) -> dict:
 
 def map_metrics(flight_map: dict, world: World) -> dict:
     """Scoring of the map against the true geometry (truth is used here only)."""
-    from flapnav.experiments.scoring import obstacle_errors_m, terrain_errors_m
-
     terrain = terrain_errors_m(flight_map["terrain"], world)
     obstacles = obstacle_errors_m(flight_map["obstacles"], world)
     return {

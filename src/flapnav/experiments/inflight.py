@@ -25,7 +25,6 @@ flies, each sortie's run folder ``DIR/sortie-<k>/``.
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,7 +32,6 @@ from pathlib import Path
 import numpy as np
 
 from flapnav import __version__
-from flapnav.argtypes import positive, seed
 from flapnav.config import ConfigError
 from flapnav.experiments.executor import Task, run_tasks
 from flapnav.experiments.flight import FlightOptions, fly
@@ -41,7 +39,7 @@ from flapnav.experiments.sense import replay
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.inflight import FEATURES, FREE_RISE, PAIRS, FlightModel, fit_flight_model
 from flapnav.recorded import read_recording
-from flapnav.rundir import check_output_dir, claim_output_dir
+from flapnav.rundir import claim_output_dir
 from flapnav.world import World, parse_world
 
 SORTIE_TIME_LIMIT_S = 45.0
@@ -191,36 +189,3 @@ def flight_model_figure(
     scatter.legend(markerscale=4, fontsize=8)
     fig.suptitle("in-flight current model: body rates and drive")
     save_figure(fig, path)
-
-
-def _cmd_flight(args: argparse.Namespace) -> int:
-    check_output_dir(args.out, "flight calibration")
-    fit = calibrate_flight(
-        args.out, args.flights, logs=args.logs, workers=args.workers, base_seed=args.seed
-    )
-    model = fit.model
-    before = np.mean([model.free_rise[p] for p in PAIRS])
-    after = np.mean([model.residual_rise[p] for p in PAIRS])
-    print(
-        f"in-flight current model: {model.wingbeats} free wingbeats from {len(fit.recordings)} "
-        f"recordings; rms rise {before:.3f} → {after:.3f}; wrote {args.out}/flight_model.json, "
-        "flight_model.png"
-    )
-    return 0
-
-
-def add_flight_parser(which: argparse._SubParsersAction) -> None:
-    """Register ``flapnav calibrate flight --out DIR [--flights N | --logs FILE ...]``."""
-    q = which.add_parser("flight", help="in-flight current model, from free flights")
-    q.add_argument(
-        "--out", type=Path, required=True, metavar="DIR", help="output folder of the fit"
-    )
-    q.add_argument("--flights", type=positive(int), default=8, help="sorties to fly (default 8)")
-    q.add_argument(
-        "--logs", type=Path, nargs="+", help="recorded free flights to fit instead of flying"
-    )
-    q.add_argument(
-        "--workers", type=positive(int), default=None, help="processes (default: all cores)"
-    )
-    q.add_argument("--seed", type=seed, default=0, help="base seed of the sorties (default 0)")
-    q.set_defaults(run=_cmd_flight)

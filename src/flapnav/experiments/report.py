@@ -9,7 +9,6 @@ per-trial table (status, metrics, failure reasons).
 
 from __future__ import annotations
 
-import argparse
 import base64
 import html
 import json
@@ -283,16 +282,3 @@ def report(run_dir: str | Path) -> Path:
     tmp.write_text(page, encoding="utf-8")
     tmp.replace(out)
     return out
-
-
-def _cmd_report(args: argparse.Namespace) -> int:
-    path = report(args.run_dir)
-    print(f"wrote {path}")
-    return 0
-
-
-def add_report_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``flapnav report RUN_DIR``."""
-    p = sub.add_parser("report", help="one self-contained HTML page of a run or sweep folder")
-    p.add_argument("run_dir", type=Path, help="run folder (metrics.json) or sweep folder")
-    p.set_defaults(run=_cmd_report)

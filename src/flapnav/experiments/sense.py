@@ -14,10 +14,10 @@ flight log has one) is referenced to the flying robot on those samples first, as
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass
 from pathlib import Path
 
+from flapnav.experiments import perception_figures as figures
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.events import Event, event_json
 from flapnav.flight.inflight import FlightModel
@@ -25,7 +25,7 @@ from flapnav.flight.perception import Perception, WingbeatRecord
 from flapnav.flight.reference import FlightReference
 from flapnav.logs import write_json_atomic
 from flapnav.recorded import Recording, read_recording
-from flapnav.rundir import check_output_dir, claim_output_dir
+from flapnav.rundir import claim_output_dir
 
 
 @dataclass(frozen=True)
@@ -65,8 +65,6 @@ def sense(
     bounds: WallBounds | None = None,
 ) -> SenseResult:
     """Run perception over the recording at ``path``; write ``out_dir`` (see the module)."""
-    from flapnav.experiments import perception_figures as figures
-
     recording = read_recording(path)
     ground = ground or GroundCalibration.default()
     bounds = bounds or WallBounds.default()
@@ -88,34 +86,3 @@ def sense(
         perception.skipped_wingbeats,
         files,
     )
-
-
-def _cmd_sense(args: argparse.Namespace) -> int:
-    check_output_dir(args.out, "sense")
-    ground = GroundCalibration.load(args.ground_calibration) if args.ground_calibration else None
-    bounds = WallBounds.load(args.wall_bounds) if args.wall_bounds else None
-    result = sense(args.file, args.out, ground=ground, bounds=bounds)
-    kinds: dict[str, int] = {}
-    for event in result.events:
-        kinds[event.kind.value] = kinds.get(event.kind.value, 0) + 1
-    counts = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())) or "no events"
-    print(
-        f"{result.samples} samples at {result.rate_hz:.0f} Hz, {len(result.records)} wingbeats "
-        f"({result.skipped_wingbeats} outside the calibrated range): {counts}"
-    )
-    print(f"wrote {', '.join(str(f) for f in result.files)}")
-    return 0
-
-
-def add_sense_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``flapnav sense FILE --out DIR``."""
-    p = sub.add_parser("sense", help="perception on a recorded CSV or a flight's log.parquet")
-    p.add_argument("file", type=Path, help="recorded CSV (see flapnav.recorded) or log.parquet")
-    p.add_argument(
-        "--out", type=Path, required=True, metavar="DIR", help="output folder: events.json, figures"
-    )
-    p.add_argument(
-        "--ground-calibration", type=Path, default=None, help="ground_calibration.json to use"
-    )
-    p.add_argument("--wall-bounds", type=Path, default=None, help="wall_bounds.json to use")
-    p.set_defaults(run=_cmd_sense)

@@ -31,7 +31,6 @@ seed's children, :func:`~flapnav.experiments.executor.task_seeds`, as in a sweep
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
@@ -42,7 +41,6 @@ from pathlib import Path
 import numpy as np
 
 from flapnav import __version__
-from flapnav.argtypes import positive, seed
 from flapnav.experiments.executor import Task, run_tasks
 from flapnav.experiments.flight import FlightOptions, fly
 from flapnav.flight.config import FlightParams
@@ -50,7 +48,7 @@ from flapnav.flight.events import Direction
 from flapnav.flight.mission import Phase
 from flapnav.logs import read_log, write_json_atomic
 from flapnav.params import RobotParams, with_payload
-from flapnav.rundir import check_output_dir, claim_output_dir
+from flapnav.rundir import claim_output_dir
 from flapnav.world import World, parse_world
 
 DIRECTIONS = tuple(d.value for d in Direction)
@@ -300,60 +298,3 @@ def battery_figure(rows: Sequence[StrikeRow], path: Path) -> None:
     right = sum(r.right for r in rows)
     ax.set_title(f"free-flight strikes: {right}/{len(rows)} sensed from the right direction")
     save_figure(fig, path)
-
-
-def _cmd_strikes(args: argparse.Namespace) -> int:
-    check_output_dir(args.out, "strikes")
-    battery = run_battery(
-        args.out,
-        args.seeds,
-        workers=args.workers,
-        base_seed=args.seed,
-        randomize=args.randomize,
-        payloads_g=args.payload_g,
-    )
-    overall = battery.summary["overall"]
-    print(
-        f"strike battery: {overall['right']}/{overall['flights']} first strikes sensed from the "
-        f"right direction ({overall['sensed']} sensed at all); {args.out / 'summary.json'}"
-    )
-    if len(args.payload_g) > 1:
-        for g, part in battery.summary["per_payload"].items():
-            print(
-                f"  {g} g payload (drive {part['drive_v']:.1f} V): {part['right']}/"
-                f"{part['flights']} right, {part['sensed']} sensed"
-            )
-    return 0
-
-
-def _payload(text: str) -> float:
-    """A payload in grams: at least 0, at most 9 (more and hover nears the 18 V limit)."""
-    try:
-        grams = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not 0.0 <= grams <= MAX_PAYLOAD_G:
-        raise argparse.ArgumentTypeError(f"must lie in [0, {MAX_PAYLOAD_G:g}] g, not {text}")
-    return grams
-
-
-def add_strikes_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``flapnav strikes --seeds N --out DIR [--workers K] [--randomize]``."""
-    p = sub.add_parser("strikes", help="free-flight strike battery: walls from six directions")
-    p.add_argument(
-        "--out", type=Path, required=True, metavar="DIR", help="output folder of the battery"
-    )
-    p.add_argument("--seeds", type=positive(int), default=5, help="flights per direction")
-    p.add_argument(
-        "--workers", type=positive(int), default=None, help="processes (default: all cores)"
-    )
-    p.add_argument("--seed", type=seed, default=0, help="base seed of the flights (default 0)")
-    p.add_argument("--randomize", action="store_true", help="domain-randomised robots")
-    p.add_argument(
-        "--payload-g",
-        type=_payload,
-        nargs="+",
-        default=[0.0],
-        help="grams carried in the torso, one battery each (default 0; 4 g: about 11 V)",
-    )
-    p.set_defaults(run=_cmd_strikes)

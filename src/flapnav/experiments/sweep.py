@@ -34,7 +34,6 @@ workers write the run folders.
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import hashlib
 import json
@@ -42,7 +41,6 @@ import math
 import multiprocessing
 import os
 import signal
-import sys
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -56,7 +54,6 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 import flapnav
-from flapnav.argtypes import duration_s, in_range, positive, seed
 from flapnav.config import ConfigError
 from flapnav.experiments.executor import Task, TaskError, run_tasks, task_seeds
 from flapnav.experiments.flight import FlightOptions, Status, fly
@@ -611,66 +608,3 @@ def sweep(
     if stopped is not None:
         raise stopped
     return SweepResult(out, world.name, backend, outcomes, summary, wall, paths)
-
-
-def _cmd_sweep(args: argparse.Namespace) -> int:
-    from flapnav.params import load_params
-
-    params = load_params(args.params) if args.params else None
-    hover = args.duration
-    if args.world == "hover" and hover is None:
-        hover = 20.0  # as `flapnav fly hover`
-    try:
-        result = sweep(
-            args.world,
-            args.trials,
-            args.workers,
-            args.backend,
-            args.out,
-            args.seed,
-            not args.no_sensing,
-            hover_s=hover,
-            time_limit_s=args.time_limit_s,
-            figures=not args.no_figures,
-            params=params,
-        )
-    except RayUnavailableError as err:
-        print(f"flapnav: error: {err}", file=sys.stderr)
-        return 2
-    s = result.summary
-    counts = ", ".join(f"{n} {status}" for status, n in s["status_counts"].items())
-    print(
-        f"{result.world}: {s['trials']} trials ({s['ran']} run, {s['resumed']} resumed) in "
-        f"{result.wall_time_s:.1f} s: success {100 * s['success_rate']:.0f} % ({counts}); "
-        f"summary {result.out_dir / SUMMARY_FILE}"
-    )
-    return 0
-
-
-def add_sweep_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``flapnav sweep WORLD --trials N --workers K [--backend local|ray] --out DIR``."""
-
-    p = sub.add_parser("sweep", help="Monte Carlo flights of a world (domain randomisation)")
-    p.add_argument("world", help="built-in scenario (hover, corridor, ...) or a world TOML path")
-    p.add_argument("--trials", type=in_range(int, 0, 100_000), required=True, help="flights")
-    p.add_argument(
-        "--workers", type=positive(int), default=None, help="processes (default: all cores)"
-    )
-    p.add_argument(
-        "--backend", choices=BACKENDS, default="local", help="local process pool, or a Ray cluster"
-    )
-    p.add_argument("--out", type=Path, required=True, help="sweep folder (resumed if present)")
-    p.add_argument("--seed", type=seed, default=0, help="base seed of the trials (default 0)")
-    p.add_argument(
-        "--duration", type=duration_s, default=None, help="hover mission of S seconds instead"
-    )
-    p.add_argument(
-        "--time-limit-s",
-        type=duration_s,
-        default=None,
-        help="each flight's time limit, s (default: the world's)",
-    )
-    p.add_argument("--no-sensing", action="store_true", help="fly without wing-loading sensing")
-    p.add_argument("--no-figures", action="store_true", help="no per-trial figures")
-    p.add_argument("--params", type=Path, help="TOML file overriding robot parameters")
-    p.set_defaults(run=_cmd_sweep)

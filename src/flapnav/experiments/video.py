@@ -22,7 +22,6 @@ are written with imageio and imageio-ffmpeg (the optional extra ``flapnav[video]
 
 from __future__ import annotations
 
-import argparse
 import functools
 import importlib
 import itertools
@@ -394,33 +393,3 @@ def _log_columns(path: Path) -> set[str]:
     import pyarrow.parquet as pq
 
     return set(pq.read_schema(path).names)
-
-
-def _cmd_video(args: argparse.Namespace) -> int:
-    from flapnav.config import ConfigError
-    from flapnav.rundir import check_output_file
-
-    if not (math.isfinite(args.fps) and args.fps > 0.0):
-        raise ConfigError("command line", "--fps", f"must be a positive frame rate, not {args.fps}")
-    for name, value in (("--width", args.width), ("--height", args.height)):
-        if value < MIN_SIZE_PX:
-            raise ConfigError("command line", name, f"must be at least {MIN_SIZE_PX} pixels")
-    check_output_file(args.out or args.run_dir / "flight.mp4")
-    result = render_video(args.run_dir, args.out, args.fps, args.width, args.height, progress=True)
-    print(
-        f"wrote {result.path}: {result.frames} frames at {result.fps:g} fps, "
-        f"{result.width}x{result.height}, {result.render_ms_per_frame:.1f} ms/frame to render "
-        f"({result.backend})"
-    )
-    return 0
-
-
-def add_video_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``flapnav video RUN_DIR [--out FILE]``."""
-    p = sub.add_parser("video", help="render a run folder's flight to an MP4 replay")
-    p.add_argument("run_dir", type=Path, help="run folder (log.parquet, world.toml, map.json)")
-    p.add_argument("--out", type=Path, default=None, help="MP4 file (default RUN_DIR/flight.mp4)")
-    p.add_argument("--fps", type=float, default=30.0, help="frames per second")
-    p.add_argument("--width", type=int, default=640, help="frame width, px")
-    p.add_argument("--height", type=int, default=480, help="frame height, px")
-    p.set_defaults(run=_cmd_video)

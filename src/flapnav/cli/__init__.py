@@ -18,6 +18,10 @@ from pathlib import Path
 
 import flapnav
 from flapnav.argtypes import duration_s, in_range, seed
+from flapnav.benchmark.cli import add_benchmark_parsers
+from flapnav.cli.calibrate import add_calibrate_parser
+from flapnav.cli.perceive import add_sense_parser, add_strikes_parser
+from flapnav.cli.runs import add_report_parser, add_sweep_parser, add_video_parser
 from flapnav.config import ConfigError
 from flapnav.stopping import StopSignals, exit_code
 
@@ -265,18 +269,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_params(p)
     p.set_defaults(run=_cmd_bench)
 
-    from flapnav.experiments.calibration import add_calibrate_parser
-    from flapnav.experiments.sense import add_sense_parser
-
     add_calibrate_parser(sub)
     add_sense_parser(sub)
-
-    from flapnav.benchmark.cli import add_benchmark_parsers
-    from flapnav.experiments.report import add_report_parser
-    from flapnav.experiments.strikes import add_strikes_parser
-    from flapnav.experiments.sweep import add_sweep_parser
-    from flapnav.experiments.video import add_video_parser
-
     add_sweep_parser(sub)
     add_strikes_parser(sub)
     add_video_parser(sub)
