@@ -1,0 +1,176 @@
+"""``flapnav calibrate ground|wall|flight|ground-effect``: the calibrations' command lines."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from flapnav.argtypes import positive, seed
+from flapnav.config import ConfigError
+from flapnav.experiments.calibration import (
+    CALIBRATION_VOLTAGES_V,
+    calibrate_ground,
+    calibrate_wall,
+)
+from flapnav.experiments.inflight import calibrate_flight
+from flapnav.flight.inflight import PAIRS
+from flapnav.params import load_params
+from flapnav.rundir import check_output_dir
+from flapnav.sim.ground_fit import fit_ground_effect, write_fit
+
+
+# --- command line ----------------------------------------------------------------------------
+def _voltage(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and 0.0 < value <= 18.0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a drive amplitude in (0, 18] V")
+    return value
+
+
+def _two_voltages(voltages: Sequence[float] | None) -> None:
+    """A calibration interpolates between voltages: the command line must give two or more."""
+    if voltages is not None and len(set(voltages)) < 2:
+        raise ConfigError(
+            "command line", "--voltages", f"needs at least two voltages, got {list(voltages)}"
+        )
+
+
+def _cmd_ground(args: argparse.Namespace) -> int:
+    _two_voltages(args.voltages)
+    params = load_params(args.params)
+    check_output_dir(args.out, "ground calibration")
+    sweep = calibrate_ground(
+        args.out, args.workers, args.seed, voltages_v=args.voltages, params=params
+    )
+    cal = sweep.calibration
+    print(
+        f"ground sweep: {len(sweep.points)} points in {sweep.wall_time_s:.1f} s; at 12 V the "
+        f"3.3 c̄ fit gives {cal.left(12.0):.3f} A left, {cal.right(12.0):.3f} A right "
+        "(paper 0.242, 0.205)"
+    )
+    for v in sorted(sweep.lift_peak_chords):
+        print(
+            f"  {v:4g} V: lift peak {sweep.lift_peak_chords[v]:.2f} c̄, drag minimum "
+            f"{sweep.drag_minimum_chords[v]:.2f} c̄"
+        )
+    print(f"wrote {args.out}/ground_sweep.csv, ground_fit.json, ground_calibration.json, *.png")
+    return 0
+
+
+def _cmd_wall(args: argparse.Namespace) -> int:
+    _two_voltages(args.voltages)
+    params = load_params(args.params)
+    check_output_dir(args.out, "wall calibration")
+    wall = calibrate_wall(
+        args.out, args.workers, args.seed, voltages_v=args.voltages, params=params
+    )
+    rises = [100.0 * (r[4] / r[3] - 1.0) for r in wall.rows]
+    print(
+        f"wall calibration: {len(wall.rows)} rows in {wall.wall_time_s:.1f} s; strikes raise "
+        f"the loaded half-stroke by {min(rises):.1f}-{max(rises):.1f} %"
+    )
+    print(f"wrote {args.out}/wall_calibration.csv, wall_bounds.json, wall_calibration.png")
+    return 0
+
+
+def _cmd_ground_effect(args: argparse.Namespace) -> int:
+    command = f"flapnav calibrate ground-effect --targets {args.targets.name}"
+    fit = fit_ground_effect(args.targets, command)
+    write_fit(fit, args.out)
+    print(
+        f"ground-effect fit of {args.targets}: normal factor peaks at "
+        f"{fit['normal_peak_chords']:.2f} c̄ ({fit['normal_peak_factor']:.3f}), tangential "
+        f"minimum at {fit['tangential_minimum_chords']:.2f} c̄ "
+        f"({fit['tangential_minimum_factor']:.3f}), rms residual {fit['rms_residual']:.4f}"
+    )
+    print(f"wrote {args.out}")
+    return 0
+
+
+def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``flapnav calibrate ground|wall|flight --out DIR [--workers K] [--seed N]``."""
+    p = sub.add_parser(
+        "calibrate", help="the paper's calibrations on the simulated stand, and in flight"
+    )
+    which = p.add_subparsers(dest="experiment", required=True)
+    for name, run, text in (
+        ("ground", _cmd_ground, "ground-effect sweep: clearance 15 → 1.5 c̄"),
+        ("wall", _cmd_wall, "wall strikes: four single-wing scenarios at 3.3 c̄"),
+    ):
+        q = which.add_parser(name, help=text)
+        q.add_argument(
+            "--out", type=Path, required=True, metavar="DIR", help="output folder of the fit"
+        )
+        q.add_argument(
+            "--workers", type=positive(int), default=None, help="processes (default: all cores)"
+        )
+        q.add_argument("--seed", type=seed, default=0, help="base random seed (default 0)")
+        q.add_argument(
+            "--voltages",
+            type=_voltage,
+            nargs="+",
+            default=list(CALIBRATION_VOLTAGES_V),
+            help="drive amplitudes, V (default: the paper's 10-15 V in 1 V steps)",
+        )
+        q.add_argument(
+            "--params", type=Path, help="TOML file overriding robot parameters (see params.py)"
+        )
+        q.set_defaults(run=run)
+    data = Path(__file__).resolve().parent.parent / "data"
+    q = which.add_parser(
+        "ground-effect", help="fit the ground-effect factors to their tabulated targets"
+    )
+    q.add_argument(
+        "--targets",
+        type=Path,
+        default=data / "ground_effect_targets.csv",
+        help="target table (default: the shipped flapnav/data/ground_effect_targets.csv)",
+    )
+    q.add_argument(
+        "--out",
+        type=Path,
+        default=data / "ground_effect_fit.json",
+        help="fit file (default: the shipped flapnav/data/ground_effect_fit.json)",
+    )
+    q.set_defaults(run=_cmd_ground_effect)
+    add_flight_parser(which)
+
+
+def _cmd_flight(args: argparse.Namespace) -> int:
+    check_output_dir(args.out, "flight calibration")
+    fit = calibrate_flight(
+        args.out, args.flights, logs=args.logs, workers=args.workers, base_seed=args.seed
+    )
+    model = fit.model
+    before = np.mean([model.free_rise[p] for p in PAIRS])
+    after = np.mean([model.residual_rise[p] for p in PAIRS])
+    print(
+        f"in-flight current model: {model.wingbeats} free wingbeats from {len(fit.recordings)} "
+        f"recordings; rms rise {before:.3f} → {after:.3f}; wrote {args.out}/flight_model.json, "
+        "flight_model.png"
+    )
+    return 0
+
+
+def add_flight_parser(which: argparse._SubParsersAction) -> None:
+    """Register ``flapnav calibrate flight --out DIR [--flights N | --logs FILE ...]``."""
+    q = which.add_parser("flight", help="in-flight current model, from free flights")
+    q.add_argument(
+        "--out", type=Path, required=True, metavar="DIR", help="output folder of the fit"
+    )
+    q.add_argument("--flights", type=positive(int), default=8, help="sorties to fly (default 8)")
+    q.add_argument(
+        "--logs", type=Path, nargs="+", help="recorded free flights to fit instead of flying"
+    )
+    q.add_argument(
+        "--workers", type=positive(int), default=None, help="processes (default: all cores)"
+    )
+    q.add_argument("--seed", type=seed, default=0, help="base seed of the sorties (default 0)")
+    q.set_defaults(run=_cmd_flight)
