@@ -44,10 +44,10 @@ from flapnav.experiments.sweep import (
     RayUnavailableError,
     TrialFn,
     TrialSpec,
-    _outcome_on_disk,
-    _run_local,
-    _run_ray,
     complete_metrics,
+    outcome_on_disk,
+    run_local,
+    run_ray,
     run_trial,
 )
 from flapnav.logs import write_json_atomic
@@ -231,13 +231,13 @@ def benchmark(
     stopped: KeyboardInterrupt | None = None
     try:
         if todo and backend == "local":
-            _run_local(todo, workers or os.cpu_count() or 1, trial_fn, label, progress)
+            run_local(todo, workers or os.cpu_count() or 1, trial_fn, label, progress)
         elif todo:
-            _run_ray(todo, trial_fn, label, progress, ray_address)
+            run_ray(todo, trial_fn, label, progress, ray_address)
     except KeyboardInterrupt as stop:  # summarise what is on disk, then stop
         stopped = stop
     scores = [score_flight(spec.run_dir, spec.world) for spec in specs]
-    statuses = [(_outcome_on_disk(spec) or {}).get("status", "not_run") for spec in specs]
+    statuses = [(outcome_on_disk(spec) or {}).get("status", "not_run") for spec in specs]
     wall = time.perf_counter() - start
     run_config = {
         **config,

@@ -198,7 +198,7 @@ def complete_metrics(run_dir: Path, seed: int | None = None) -> dict[str, Any] |
     return metrics
 
 
-def _outcome_on_disk(spec: TrialSpec) -> dict[str, Any] | None:
+def outcome_on_disk(spec: TrialSpec) -> dict[str, Any] | None:
     """What the trial left behind: its metrics, or its error record; None if neither."""
     metrics = complete_metrics(spec.run_dir, spec.seed)
     if metrics is not None:
@@ -233,7 +233,7 @@ def _isolated(trial_fn: TrialFn, spec: TrialSpec) -> dict[str, Any]:
         process.terminate()  # the trial completes its folder as interrupted, then exits
         process.join()
         raise
-    outcome = _outcome_on_disk(spec)
+    outcome = outcome_on_disk(spec)
     if outcome is not None:
         return outcome
     if process.exitcode == 0:
@@ -252,7 +252,7 @@ def _progress_bar(progress: bool) -> Progress:
     )
 
 
-def _run_local(
+def run_local(
     specs: Sequence[TrialSpec], workers: int, trial_fn: TrialFn, label: str, progress: bool
 ) -> dict[int, dict[str, Any]]:
     """Run the trials on the executor's process pool; recover from dead workers.
@@ -282,7 +282,7 @@ def _run_local(
             results.update({s.index: out for s, out in zip(pending, outputs, strict=True)})
             return results
         for spec in pending:
-            outcome = _outcome_on_disk(spec)
+            outcome = outcome_on_disk(spec)
             if outcome is not None:
                 results[spec.index] = outcome
         remaining = [s for s in pending if s.index not in results]
@@ -297,7 +297,7 @@ def _ray_task(trial_fn: TrialFn, spec: TrialSpec) -> dict[str, Any]:
     return guarded_trial(trial_fn, spec)
 
 
-def _run_ray(
+def run_ray(
     specs: Sequence[TrialSpec],
     trial_fn: TrialFn,
     label: str,
@@ -567,12 +567,12 @@ def sweep(
     stopped: KeyboardInterrupt | None = None
     try:
         if todo and backend == "local":
-            results = _run_local(todo, workers, trial_fn, label, progress)
+            results = run_local(todo, workers, trial_fn, label, progress)
         elif todo:
-            results = _run_ray(todo, trial_fn, label, progress, ray_address)
+            results = run_ray(todo, trial_fn, label, progress, ray_address)
     except KeyboardInterrupt as stop:  # the summary of what is on disk, then stop
         stopped = stop
-        results = {s.index: o for s in todo if (o := _outcome_on_disk(s)) is not None}
+        results = {s.index: o for s in todo if (o := outcome_on_disk(s)) is not None}
         for spec in todo:
             if spec.index not in results:
                 interrupted = _read_json(spec.run_dir / "metrics.json")
@@ -587,7 +587,7 @@ def sweep(
             )
             outcomes.append(outcome)
             continue
-        record = results.get(spec.index) or _outcome_on_disk(spec) or {}
+        record = results.get(spec.index) or outcome_on_disk(spec) or {}
         status = record.get("status", ERROR_STATUS)
         outcomes.append(
             TrialOutcome(
