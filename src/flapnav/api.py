@@ -3,21 +3,7 @@
 Every function is re-exported by the package (``flapnav.fly(...)``), imported only on first
 use so that ``import flapnav`` stays fast. Robot parameters may be given as a
 :class:`~flapnav.params.RobotParams` or as the path of a TOML override file, as ``--params``.
-
-============================  ==============================================  ==================
-CLI                           API                                             result
-============================  ==============================================  ==================
-``flapnav fly``               :func:`fly`                                     ``FlightResult``
-``flapnav stand``             :func:`stand`                                   ``StandResult``
-``flapnav calibrate ground``  :func:`calibrate_ground`                        ``GroundSweep``
-``flapnav calibrate wall``    :func:`calibrate_wall`                          ``WallCalibration``
-``flapnav calibrate flight``  :func:`calibrate_flight`                        ``FlightModelFit``
-``flapnav sweep``             :func:`sweep`                                   ``SweepResult``
-``flapnav sense``             :func:`sense`                                   ``SenseResult``
-``flapnav strikes``           :func:`strikes`                                 ``StrikeBattery``
-``flapnav report``            :func:`report`                                  ``Path``
-``flapnav video``             :func:`video`                                   ``VideoResult``
-============================  ==============================================  ==================
+docs/python-api.md lists each command's function and result, with examples.
 """
 
 from __future__ import annotations

@@ -1,52 +1,29 @@
 """Gymnasium environments: the simulated robot flown directly by a learning policy.
 
-Registered on ``import flapnav`` (when Gymnasium is installed) as ``flapnav/Hover-v0``
-(:class:`HoverEnv`: hold a hover point over the take-off spot) and ``flapnav/Corridor-v0``
-(:class:`CorridorEnv`: follow the corridor world's route, a target moving along it at the
-mission's cruise speed). Both are :class:`FlapnavEnv` with a different world and target.
+Registered on ``import flapnav`` as ``flapnav/Hover-v0`` (:class:`HoverEnv`: hold a point
+over the take-off spot) and ``flapnav/Corridor-v0`` (:class:`CorridorEnv`: follow the
+corridor's route at the cruise speed); both are :class:`FlapnavEnv`. docs/extending.md
+(A learning controller) describes them with examples.
 
-**Observation** (float32, 15 values) — only what the flight software sees, from the robot's
-own sensors through the project's :class:`~flapnav.flight.estimator.Estimator` (fed every
-frame's IMU and delayed motion-capture samples, IMU biases calibrated at rest as the flight
-software does):
+**Observation** (float32, 15 values, clipped to ``OBSERVATION_BOUND``): only what the flight
+software sees, through the project's :class:`~flapnav.flight.estimator.Estimator`:
 
 ====== ====================================================================
 0-2    estimated position minus the target, world frame, m
 3-5    estimated velocity, world frame, m/s
 6-9    estimated attitude quaternion (w, x, y, z), body → world
-10-12  body angular rate, rad/s: gyro minus its estimated bias, through the flight
-       software's wingbeat-rejection filter (notches at 34 and 68 Hz, 25 Hz low-pass)
+10-12  body rate, rad/s: gyro less its estimated bias, wingbeat-rejection filtered
 13-14  left / right sensed bus current averaged over the last wingbeat, A
 ====== ====================================================================
 
-Each value is clipped to generous bounds (``OBSERVATION_BOUND``: 5 m, 50 m/s, 1, 200 rad/s,
-2 A), which are the observation space's.
-
-**Action** (4 values in [−1, 1], clipped) scaled linearly onto the wing-kinematics ranges
-of :mod:`flapnav.flight.waveform`: V_s ∈ ``AMPLITUDE_RANGE_V``, δV ∈
-``DIFFERENTIAL_RANGE_V``, V_b ∈ ``BIAS_RANGE_V``, σ ∈ ``SPLIT_RANGE``. Each action is held
-for one control period of 2 ms: four onboard ticks of the plant (2 kHz, 10 kHz physics),
-the environment sampling the split-cycle drive waveform itself at 34 Hz.
-
-**Reward** (per step, from the simulator's truth — for training only, never observed)::
-
-    r = alive − w_position·|p − p_target| − w_attitude·tilt − w_action_rate·|a − a_prev|²
-
-with ``alive`` = 1, ``w_position`` = 10 /m, ``w_attitude`` = 1 /rad (tilt: the angle
-between the body's thrust axis and the vertical), ``w_action_rate`` = 0.1 (normalised
-action units; :class:`RewardWeights`).
-
-**Termination**: a crash (the torso touches the world), divergence of the simulation, tilt
-over 60°, or the true position leaving the box of half-width 0.5 m around the target on any
-axis. **Truncation**: the episode's time limit (``time_limit_s``, default 5 s for the hover,
-the route's duration plus 3 s for the corridor).
-
-**Episodes** start with the robot on its landing gear at the world's start, after the
-flight software's 0.5 s rest (motors off: the estimator initialises from motion capture and
-averages the IMU for its biases). Every random draw — sensor noise, IMU biases and, with
-``randomize=True``, the robot's masses, springs and motor (:mod:`flapnav.sim.randomize`) —
-comes from the environment's ``np_random``, so ``reset(seed=s)`` replays exactly.
-``close()`` releases the plant (its MuJoCo callback slot) and the renderer.
+**Action** (4 values in [−1, 1], clipped): V_s, δV, V_b, σ scaled linearly onto the ranges
+of :mod:`flapnav.flight.waveform`, each held for one 2 ms control period.
+**Reward** (truth, for training only): alive − w_position·|p − p_target| − w_attitude·tilt −
+w_action_rate·|a − a_prev|² (:class:`RewardWeights`). **Termination**: the torso touches
+the world, the simulation diverges, the tilt exceeds 60° or the true position leaves the
+±0.5 m box around the target; **truncation**: ``time_limit_s``.
+Episodes start on the landing gear after the 0.5 s rest; every random draw comes from the
+environment's ``np_random``, so ``reset(seed=s)`` reproduces an episode exactly.
 """
 
 from __future__ import annotations
@@ -95,7 +72,8 @@ _TRUTH_POSITION = slice(COL["x_m"], COL["z_m"] + 1)
 
 @dataclass(frozen=True)
 class RewardWeights:
-    """Weights of the training reward (see the module docstring)."""
+    """Weights of the training reward (module docstring); tilt is the angle between the
+    body's thrust axis and the vertical, and the action rate is in normalised units."""
 
     alive: float = 1.0
     position_per_m: float = 10.0
@@ -310,6 +288,7 @@ class FlapnavEnv(gym.Env[np.ndarray, np.ndarray]):
         return self._renderer.render()
 
     def close(self) -> None:
+        """Release the plant (its MuJoCo callback slot) and the renderer."""
         self._close_plant()
         if self._renderer is not None:
             self._renderer.close()

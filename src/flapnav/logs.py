@@ -1,22 +1,11 @@
 """Crash-safe run outputs: the per-tick flight log (``log.parquet``) and atomic JSON files.
 
-The flight log has one row per onboard tick (2 kHz) and only float64 columns, each named with
-its unit (``t_s``, ``current_left_a``, ...). Booleans and enums are logged as floats
-(``0.0``/``1.0``, or the enum's integer value); a missing sample is ``NaN``.
-
-Crash safety: from the moment a :class:`LogWriter` is constructed, its path always holds a
-complete, readable Parquet file. The constructor writes a zero-row file with the schema; every
-``checkpoint_rows`` rows, and on :meth:`LogWriter.close`, all rows so far are written to a
-temporary file in the same directory, which is then ``os.replace``-d onto the path (an atomic
-rename). A process killed at any moment (SIGKILL included) therefore leaves the file of its
-last checkpoint. The guarantee covers the death of the process, not a power cut: files are
-not fsync-ed. A process killed during a checkpoint may leave the temporary file
-``.<name>.tmp`` beside the log; the next writer of the same path overwrites it.
-
-Each checkpoint rewrites the whole log, so its cost grows with the flight: roughly 0.2-0.5 s
-for 300 000 rows of 50 incompressible columns (less for smooth signals, which compress).
-:func:`write_json_atomic` gives ``metrics.json`` and ``map.json`` the same all-or-nothing
-property.
+The flight log has one row per onboard tick (2 kHz) of float64 columns named with their
+units; booleans and enums are floats, a missing sample ``NaN``. From its construction a
+:class:`LogWriter`'s path always holds a complete Parquet file: each checkpoint writes all
+rows to ``.<name>.tmp`` beside it and ``os.replace``-s it onto the path, so a killed process
+leaves its last checkpoint (not fsync-ed: a power cut is not covered). Each checkpoint
+rewrites the whole log. :func:`write_json_atomic` does the same for JSON files.
 """
 
 from __future__ import annotations
@@ -97,9 +86,10 @@ class LogWriter:
 
     Args:
         path: the Parquet file to maintain (normally ``DIR/log.parquet``); its directory must
-            exist. An existing file is replaced.
+            exist. An existing file is replaced, as is a ``.<name>.tmp`` a killed writer left.
         columns: column names, unique and non-empty, each carrying its unit (``t_s``, ``z_m``).
-        checkpoint_rows: rows between checkpoints (20 000 rows = 10 s of flight at 2 kHz).
+        checkpoint_rows: rows between checkpoints (20 000 rows = 10 s of flight at 2 kHz;
+            a checkpoint of 300 000 rows of 50 columns takes about 0.2-0.5 s).
 
     Use as a context manager, or call :meth:`close` at the end of the flight::
 

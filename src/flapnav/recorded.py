@@ -1,34 +1,11 @@
 """Recorded sensor data for ``flapnav sense``: a CSV from a real robot, or a flight's log.
 
-CSV format (one row per sample, comma-separated, UTF-8, a header line first):
-
-- required columns, named exactly: ``t_s`` (s, strictly increasing), ``voltage_left_v``,
-  ``voltage_right_v`` (the drive voltage applied to each motor, V: what the firmware
-  commands, positive driving the stroke toward the head), ``current_left_a``,
-  ``current_right_a`` (each motor driver's sensed DC-bus current, A, as sampled);
-- optional IMU columns (body frame: x head, y left, z thrust axis), used where present:
-  ``gyro_x_rad_s, gyro_y_rad_s, gyro_z_rad_s, accel_x_m_s2, accel_y_m_s2, accel_z_m_s2``;
-  an empty field or ``nan`` is a sample the IMU did not deliver;
-- optional ``reference_clearance_chords`` (c̄, empty elsewhere): positive on the samples
-  during which the robot referenced the stand's calibrations to itself, away from walls at
-  a known clearance of its stroke plane above the ground (:mod:`flapnav.flight.reference`;
-  a flight log has it: a hover out of ground effect, then one at the mission clearance, over
-  the take-off pad), 0 on samples to be neither referenced nor sensed (the manoeuvre between
-  those hovers). With referencing samples, ``sense`` references the same way and senses
-  nothing before them; without, the recording is read against the stand's calibrations as
-  they are. Other columns are ignored;
-- sample rate at least 1 kHz (the median interval at most 1 ms), uniform or not; no
-  interval longer than 2 ms (a longer gap is an error: the 200 Hz filter and the wingbeat
-  phase need the stream).
-
-The currents' offset and scale must be what the calibrations assume (for another robot,
-calibrate it and pass its calibration files to ``flapnav sense``). A flight log
-(``log.parquet``, :mod:`flapnav.logs`) is read the same way; only the sensor columns are
-read, never the simulator's truth.
-
-Every problem is a :class:`~flapnav.config.ConfigError` naming the file, the column (with
-the data row, counted from 0, as ``column[row]``) and the reason; the line number in the
-file is in the reason.
+A CSV holds one row per sample: ``t_s``, the drive voltages and the sensed bus currents
+(:data:`REQUIRED_COLUMNS`), optionally the IMU (:data:`IMU_COLUMNS`) and
+``reference_clearance_chords``. A flight log (``log.parquet``) is read the same way, its
+sensor columns only, never the simulator's truth. The format and its limits are in
+docs/recorded-data.md. Every problem is a :class:`~flapnav.config.ConfigError` naming the
+file, the column and data row (``column[row]``, from 0) and the reason.
 """
 
 from __future__ import annotations
@@ -53,8 +30,8 @@ IMU_COLUMNS = (
 )
 REFERENCE_COLUMN = "reference_clearance_chords"
 OPTIONAL_COLUMNS = (*IMU_COLUMNS, REFERENCE_COLUMN)
-MIN_RATE_HZ = 1000.0
-MAX_GAP_S = 0.002
+MIN_RATE_HZ = 1000.0  # median sample rate: the 200 Hz filter and wingbeat phase need it
+MAX_GAP_S = 0.002  # s: a longer gap breaks the filtered stream and the wingbeat phase
 _RATE_TOLERANCE = 1e-6  # relative, on the median interval
 PHYSICAL_LIMITS = {
     # a 12 g robot's motors stall near 2 A (18 V across about 10 Ω): 10 A is beyond any driver
@@ -202,7 +179,7 @@ def check_reference(
 
 
 def read_csv(path: str | Path) -> Recording:
-    """Read and validate a recorded CSV (see the module docstring)."""
+    """Read and validate a recorded CSV (the format: docs/recorded-data.md)."""
     file = str(path)
     try:
         handle = Path(path).open(newline="", encoding="utf-8-sig")  # a byte-order mark is fine

@@ -1,33 +1,11 @@
 """The body's rotation from the gyro, for the strike sensing (flight software).
 
-A flying robot that touches a wall rotates: the touch itself, the wing's rebound and the
-controller's answer all turn the body, and each turn changes the air the wings meet and so
-the motor currents. :class:`BodyRates` keeps the recent gyro samples and gives, per wingbeat,
-the mean body rates over that wingbeat and the one before (:meth:`BodyRates.wingbeat_rates`,
-the input of the in-flight current model, :mod:`flapnav.flight.inflight`), and, before a
-strike, the touch that began it (:meth:`BodyRates.touch`).
-
-A wing that meets a wall in its sweep is pushed back: the body's yaw rate steps, within a
-millisecond or two, toward that wing's side (forward sweep, left wing: +z; the right wing or
-a backward sweep: the other way). That first step is the clean part of a touch. What
-follows swings both ways: the wing rebounds, the other wing's stroke turns the body back
-and the controller answers, and the swings are several times larger than the step (a
-median 8 rad/s of yaw against a step of about 2). A one-wing touch also rolls the body,
-with the sign opposite to the step's (the struck wing's side drops after a touch in a
-forward sweep and rises after one in a backward sweep), within a few wingbeats: after a
-forward sweep's touch mostly over the first two, after a backward sweep's over the third
-and fourth (a loaded robot's a wingbeat or two later still), and often turning back after,
-so the roll is read per two-wingbeat window (:attr:`Touch.roll_turns_rad_s`); a wall met by
-both wings steps the yaw too (one wing leads) but rolls it little. Either touch pitches the
-body (the wings meet the wall above the centre of mass), a wall met by both wings with the
-push of both: the pitch is read over the same windows (:attr:`Touch.pitch_turns_rad_s`).
-The touch is the first step from calm flight: often the first touches are grazes whose
-currents stay below the strike bounds, and the first wingbeat that counts toward a strike
-comes a few wingbeats, or a second or more, later, when the body is already swinging; and
-a robot that follows a wall touches it again and again, so the touch is the first step
-after the body was last calm.
-
-Without gyro samples (a recording without IMU columns) every method answers None.
+:class:`BodyRates` keeps the recent gyro samples and gives the mean body rates over a
+wingbeat and the one before (:meth:`BodyRates.wingbeat_rates`, the in-flight current
+model's input) and the touch that began a strike (:meth:`BodyRates.touch`): the first
+yaw-rate step after the body was last calm, toward the struck wing's side (forward sweep,
+left wing: +z), and the roll and pitch after it. Without gyro samples every method answers
+None. The reasons are in docs/model.md (Perception).
 """
 
 from __future__ import annotations
@@ -60,12 +38,12 @@ class Touch:
 
 
 class BodyRates:
-    """The gyro samples of the last ``history_s`` (see the module docstring). A step is a yaw
-    rate more than ``step_rad_s`` from its mean over ``baseline_s``, which ends ``gap_s``
-    before it, and that stays beyond it, on the same side, for ``sustain_s`` (a touch
-    pushes the wing back for milliseconds; a noise spike lasts one sample); steps with no
-    more than ``calm_s`` between them are one disturbance; ``turn_wingbeats`` (about
-    175 ms) is the span of the roll that follows a touch."""
+    """The gyro samples of the last ``history_s``. A step is a yaw rate more than
+    ``step_rad_s`` from its mean over ``baseline_s``, which ends ``gap_s`` before it, and
+    that stays beyond it, on the same side, for ``sustain_s`` (a touch pushes the wing back
+    for milliseconds; a noise spike lasts one sample); steps with no more than ``calm_s``
+    between them are one disturbance; ``turn_wingbeats`` (about 175 ms) is the span of the
+    roll that follows a touch."""
 
     def __init__(
         self,

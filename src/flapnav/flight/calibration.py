@@ -1,26 +1,11 @@
 """The calibrations the perception detectors use, with their JSON files.
 
-:class:`GroundCalibration`: the paper's linear fits of each wing's cycle-averaged current at
-3.3 c̄ against drive amplitude (i = slope·V + intercept), plus the measured
-current-vs-clearance table per voltage (1 V steps) that the thresholds and the continuous
-clearance estimate use, the clearance band the state refers to, and the response of the
-half-stroke currents to a drive bias (:class:`BiasResponse`, the free-current model every
-detector relies on through :class:`~flapnav.flight.perception.Perception`). In this simulator the
-current grows about as V² (electrical power), so the global straight line misses the
-measured 3.3 c̄ currents by up to ±4 % at the ends of 10-15 V — as much as the whole ground
-signature. The detectors therefore take every function of V from the table, interpolated by
-the quadratic through the three nearest voltages (exact at the measured voltages, within
-0.05 % between them); the linear fit stays the paper's summary, and the extrapolation's
-guide.
-
-:class:`WallBounds`: per wing and half-stroke, the half-stroke mean current per voltage free
-and under the strike that loads that half-stroke most (which strike that is — a wall met in
-the forward or in the backward sweep — is measured and stored as ``loaded_by``); the
-detection bound lies ``bound_fraction`` of the way from free to strike.
-
-Both are produced by ``flapnav calibrate ground|wall`` (``src/flapnav/data/*.json`` are the
-package defaults, made by those commands; their ``source`` says how). Loading validates
-everything and raises :class:`~flapnav.config.ConfigError` naming the file and key.
+:class:`GroundCalibration`: each wing's cycle-mean current per drive amplitude and clearance
+(a table; the paper's linear fits at 3.3 c̄ as its summary), the clearance band and the
+response to a drive bias (:class:`BiasResponse`). :class:`WallBounds`: per wing and
+half-stroke, the mean current free and under the strike that loads it most. Both come from
+``flapnav calibrate ground|wall`` (defaults in ``src/flapnav/data/*.json``); loading raises
+:class:`~flapnav.config.ConfigError`. Why the table, not the line: docs/model.md (Perception).
 """
 
 from __future__ import annotations
@@ -184,14 +169,11 @@ def halves(doc: WingHalvesDoc, hint: Any, file: str, key: str) -> dict[HalfStrok
 class BiasResponse:
     """How a drive bias V_b (the pitch input) shifts each half-stroke's mean current.
 
-    With a bias the armature carries a steady V_b/R on top of its oscillation, and the bus
-    current (duty × armature current) gains ±(V_b × the other's oscillating part) in the two
-    half-strokes and V_b²/(R·V_bus) in both: measured on the stand, 1 V of bias at 10 V moves
-    a half-stroke mean by about ±45 mA (25 %) and the cycle mean by +4.5 mA (2.5 %) — more
-    than a wall strike or the whole ground effect. ``shift_a[(wing, half)][j][k]`` is the
-    measured shift at ``voltages_v[j]`` and ``biases_v[k]`` (0 V included, shift 0),
-    interpolated by quadratics in both (:func:`interpolate_voltage`). :meth:`correct`
-    removes the shift from a wingbeat's means (peaks are left as measured).
+    The armature carries a steady V_b/R, so the bus current (duty × armature current) gains
+    opposite shifts in the two half-strokes and V_b²/(R·V_bus) in both, more than a strike.
+    ``shift_table_a[(wing, half)][j][k]`` is the measured shift at ``voltages_v[j]`` and
+    ``biases_v[k]`` (0 V included, shift 0), interpolated by quadratics in both.
+    :meth:`correct` removes it from a wingbeat's means (peaks are left as measured).
     """
 
     voltages_v: tuple[float, ...]
@@ -249,7 +231,7 @@ class BiasResponse:
 
 @dataclass(frozen=True)
 class GroundCalibration:
-    """The ground-effect calibration of one robot (see the module docstring).
+    """The ground-effect calibration of one robot.
 
     ``current_left_a[j][k]`` is the left wing's cycle-mean current at ``voltages_v[j]`` and
     ``clearances_chords[k]`` (ascending), likewise right.
@@ -283,7 +265,7 @@ class GroundCalibration:
 
     def threshold_a(self, wing: Wing, voltage_v: float) -> float:
         """The "at 3.3 c̄" cycle-mean current of ``wing`` at ``voltage_v``: the measured 3.3 c̄
-        currents interpolated in voltage (see the module docstring for why not the line)."""
+        currents interpolated in voltage (docs/model.md says why not the line)."""
         return self.current_at_a(wing, voltage_v, self.fit_clearance_chords)
 
     def as_json(self) -> dict[str, Any]:
@@ -374,7 +356,9 @@ class HalfStrokeBound:
 
 @dataclass(frozen=True)
 class WallBounds:
-    """Detection bounds per wing and half-stroke (see the module docstring)."""
+    """Detection bounds per wing and half-stroke: the bound lies ``bound_fraction`` of the
+    way from the free current to that under the strike that loads the half-stroke most (in
+    the sweep stored as ``loaded_by``, measured, not assumed)."""
 
     left_forward: HalfStrokeBound
     left_backward: HalfStrokeBound

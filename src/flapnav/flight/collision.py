@@ -1,101 +1,11 @@
 """Wall-strike sensing from the half-stroke currents (flight software).
 
-Interface: ``StrikeDetector(bounds, model=...).update(stats, rates) -> list[CollisionEvent]``,
-once per completed wingbeat (``rates``: the wingbeat's and the previous wingbeat's mean body
-rates from the gyro, :meth:`~flapnav.flight.body.BodyRates.wingbeat_rates`, None without
-one); :meth:`StrikeDetector.rises` gives one wingbeat's normalised rises (for figures and
-the gust detector).
-
-Per wing w and half-stroke h, at the wing's own drive amplitude V, the rise ρ = (i_h −
-free_h(V) − o) / (bound_h(V) − free_h(V)) − m_h measures the half-stroke mean current
-against the calibrated bounds (:class:`~flapnav.flight.calibration.WallBounds`): 0 free, 1
-at the bound. m_h is the in-flight model's prediction for the wingbeat
-(:mod:`flapnav.flight.inflight`: what the body's rotation and the drive's differential and
-bias step do to the free current in flight; 0 for a body at rest and an even drive). o is a
-slow baseline offset per wing and half-stroke (the free current drifts with clearance,
-temperature, battery), an average of i_h − free_h(V) over ``baseline_wingbeats``, frozen
-while anything looks like a strike and held within ±``baseline_limit`` of the free current.
-A wing is struck in a wingbeat when one of its half-strokes rises above its bound (ρ ≥ 1);
-the half-stroke with the larger rise says which sweep met the wall, through the
-calibration's ``loaded_by``: on the simulated stand a wall met at the end of a sweep raises
-the current of the half-stroke that follows the impact most (the wing rebounds and the next
-sweep starts loaded), so it is measured, not assumed. A strike has a shape
-(:func:`strike_shaped`). On the stand it raises the struck wing's other half-stroke too, but
-less (+6.4 % against +2.6 % at 10 V, +13 % against +10 % in a deep strike at 13 V). In free
-flight the body recoils from the touch, and in the touching wingbeat the other half-stroke
-falls (flown into a wall, median ρ: loaded half +1.0, other −0.4). A change of ground
-clearance raises both halves alike (the reference follows the sensed clearance,
-:attr:`FreeReference.ground_ratio`, so leaving ground effect is no rise); a 1 m/s head or
-tail wind raises one half and lowers the other by about 0.3. So a wing counts as struck at
-level L (1 for a strike, less for "strike-like") only when its loaded half-stroke rises to
-L, exceeds the other's rise by ``LOPSIDED`` · L and the other is not below ``OTHER_RISE``
-· L (in ρ, where the stand's strikes give 0.3-1 for the difference and 0.8-2 for the other
-half, the noise about 0.04 on the stand and 0.15 in flight). In free flight (with a gyro)
-the floor is ``RECOIL_RISE`` times L or the loaded half's rise, whichever is larger: the
-recoil, and so the other half's fall, grows with the touch (a robot carrying 7 g, flown
-into a wall behind it with both wings, rose +1.6 to +2.0 in the loaded halves and fell −0.6
-to −1.14 in the others, down to −0.69 of the rise: with a floor of −0.5 of it, walls
-touched ten times in five seconds went unconfirmed), while a pitch input loads both wings
-with the other half falling deeper than the loaded one rises. The stand holds the body:
-no recoil, the floor stays at ``OTHER_RISE`` · L (a yaw input of σ = −0.15 at 9 V reads as
-a strike with the larger floor). For a strike, the other wing must not fall on both
-half-strokes (its larger rise at least ``OTHER_WING_FLOOR``): a wing
-that touches leaves the other wing at rest on the stand and rocks it up in one half-stroke
-in flight (in the touching wingbeat of 150 wall touches, never below 0), but a gust from the
-side that loads one wing unloads the other (ρ −0.3 to −2 on both halves). A touch of one
-wing flown backward drops that wing's other half further (to −1.1 to −1.4): when the other
-wing is rocked up in its opposite half-stroke, lopsided by ``LOPSIDED`` · L (the mirrored
-pattern of a one-wing recoil; pitch inputs load both wings the same way), the loaded half at
-L and lopsided is enough (:func:`struck_in_flight`).
-
-Wingbeats are judged also while the controller answers a touch or a gust with a sharp
-change of the drive: the in-flight model takes out what the drive's differential and bias
-step and the body's turning do to the currents. Only a steady differential is left out: a
-wingbeat with the wings' amplitudes more than ``max_differential_v`` apart, as they were in
-the wingbeat before, is not judged (no hit). The stand's calibrations drive both wings
-alike, and on the free stand a steady 1 V apart (with a bias and a split) raised a false
-strike; in flight the controller's answers part the wings for a wingbeat or so, and the
-model covers them. (Before the model, wingbeats more than 0.25 V apart or with the bias
-moved by more than 0.45 V were left out, as those changes raised confirmations long after a
-touch and with the wrong wing; with the model, leaving them out only missed touches.
-Replayed over 120 battery flights: 106 right with every wingbeat judged and with this
-bound, 101 with the 0.9 V bound on any wingbeat, 98 with bounds of 0.8 V and of 1.2 V on
-the bias step; 50 open-floor flights and a 10-minute hover in 40 gusts gave no false event
-in any of these, five gusty sorties over terrain five, where the detector before the model
-gave nine.)
-
-A touch is sudden, a gust is not (in flight, with a gyro): a wing counts as struck only
-when its loaded half-stroke rises at least ``min_jump`` above its median over the last
-``plateau_wingbeats`` judged wingbeats (a median below 0 counts as 0), or beyond
-``sustained_rise`` of its bound. A 1 m/s gust lifts a half-stroke's current over ten
-wingbeats or so onto a plateau of about 1 to 1.3 of the strike bound (at 9 V, where the
-bound lies 3 % above the free current), and only then crosses it; a wall touch lifts it in
-one wingbeat from calm flight, and a wing pressed on a wall goes far beyond the bound
-(2-3 with 7 g). In a 10-minute hover with 1 m/s gusts from eight sides
-(``examples/gusty-hover.toml``), the gust from behind on the right (the air moving +x +y)
-raised a false strike at four of its five gusts without this; none with it.
-
-Which wing touched, in flight (:func:`balance`): the touching wingbeat's (ρ_backward −
-ρ_forward) of the left wing minus that of the right. Each event carries the balance of its
-first counted wingbeat and, where a gyro measured it, the touch that began the strike: the
-body's first yaw-rate step and the roll after it (:meth:`~flapnav.flight.body.BodyRates.
-touch`, added by the perception); the flight software turns them into the wing(s), and the
-sweep it takes from its travel (:func:`~flapnav.flight.navigation.resolve_direction`). The
-event's own direction stays the stand's reading.
-
-Confirmation against false positives (the paper allows several strikes at a spot): hits
-(some wing struck) in ``confirm_wingbeats`` of the last ``window_wingbeats`` wingbeats,
-whichever the wing and sweep, the first and the last at least ``min_span_wingbeats`` apart
-(a controller's sharp answer, such as to the position fix after a motion-capture dropout,
-can raise hits in two wingbeats in a row). In free flight a touch is one wingbeat long (the
-wall pushes the robot back, and the next touch comes some 20 wingbeats later as the
-controller brings it in again), so the window spans repeated touches rather than
-consecutive wingbeats; and
-the recoiling body spreads a touch's hits over both wings and both sweeps, so that counting
-them per (wing, sweep), as on the stand, left one-wing touches flown backward unconfirmed
-(in 12 of 20 battery flights). The event's sweep is the one struck most often, its wings
-those struck in that sweep. Every wing then stays in its episode, raising no new event,
-until it has been free for ``clear_wingbeats`` wingbeats in a row.
+``StrikeDetector(bounds, model=...).update(stats, rates)`` judges one completed wingbeat and
+returns the collision events it confirmed. Per wing and half-stroke, the rise ρ places the
+mean current between the calibrated free current (0) and strike bound (1), less a slow
+baseline and the in-flight model's prediction (:mod:`flapnav.flight.inflight`). A strike is
+a sudden, lopsided rise of one half-stroke; hits in two wingbeats a few apart confirm an
+event. The reasons are in docs/model.md (Perception).
 """
 
 from __future__ import annotations
@@ -112,19 +22,21 @@ from flapnav.flight.inflight import FlightModel, features
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 
 PAIRS = tuple((wing, sweep) for wing in Wing for sweep in HalfStroke)
-LOPSIDED = 0.2  # the loaded half-stroke's rise above the other's, per unit of level
-OTHER_RISE = -0.5  # the lowest the other half-stroke may go, per unit of level
-# in free flight, per unit of the loaded half's rise where that is larger than the level: a
-# robot carrying 7 g flown into a wall behind it with both wings fell to -0.69 of the rise
+# rises ρ, per unit of the level judged (1 for a strike): a touch loads one half-stroke
+LOPSIDED = 0.2  # the loaded half-stroke's rise above the other's
+OTHER_RISE = -0.5  # the lowest the other half-stroke may go (on the stand: the body is held)
+# in free flight, per unit of the loaded half's rise where that exceeds the level: the
+# body's recoil, and so the other half's fall, grows with the touch
 RECOIL_RISE = -0.7
-OTHER_WING_FLOOR = -0.2  # the lowest the other wing's larger rise may be in a strike
+OTHER_WING_FLOOR = -0.2  # the other wing's larger rise (a side gust unloads both its halves)
 
 
 def strike_shaped(
     rise_forward: float, rise_backward: float, level: float = 1.0, recoil: bool = False
 ) -> bool:
-    """Whether one wing's half-stroke rises ρ are a strike's at ``level`` (module docstring;
-    ``recoil``: in free flight, where the other half's floor follows the loaded half's rise)."""
+    """Whether one wing's half-stroke rises ρ are a strike's at ``level``: the loaded half at
+    the level, ``LOPSIDED`` above the other, the other above its floor (``recoil``: in free
+    flight, where that floor follows the loaded half's rise)."""
     top, other = max(rise_forward, rise_backward), min(rise_forward, rise_backward)
     floor = RECOIL_RISE * max(level, top) if recoil else OTHER_RISE * level
     return top >= level and top - other >= LOPSIDED * level and other >= floor
@@ -136,11 +48,11 @@ def struck_in_flight(
     level: float = 1.0,
     recoil: bool = False,
 ) -> bool:
-    """Whether ``wing`` counts as struck at ``level`` in this wingbeat (module docstring): a
-    strike's shape with the other wing not falling on both halves, or, in flight, a touch of
-    this wing alone: its loaded half at the level and lopsided, and the other wing rocked up
-    in the opposite half (then this wing's other half may fall as far as it does).
-    ``recoil``: the body is free (a gyro measured it), see :func:`strike_shaped`."""
+    """Whether ``wing`` counts as struck at ``level`` in this wingbeat: a strike's shape
+    with the other wing's larger rise at least ``OTHER_WING_FLOOR`` · level, or, in flight,
+    a touch of this wing alone: its loaded half at the level and lopsided, and the other
+    wing rocked up in the opposite half (then this wing's other half may fall as far as it
+    does). ``recoil``: the body is free (a gyro measured it), see :func:`strike_shaped`."""
     f, b = HalfStroke.FORWARD, HalfStroke.BACKWARD
     other = Wing.RIGHT if wing is Wing.LEFT else Wing.LEFT
     fwd, bwd = rises[wing, f], rises[wing, b]
@@ -157,7 +69,7 @@ def struck_in_flight(
 
 def balance(rises: dict[tuple[Wing, HalfStroke], float]) -> float:
     """(ρ_backward − ρ_forward) of the left wing minus that of the right: which wing a touch
-    in free flight was (see the module docstring)."""
+    in free flight was."""
     f, b = HalfStroke.FORWARD, HalfStroke.BACKWARD
     return (rises[Wing.LEFT, b] - rises[Wing.LEFT, f]) - (
         rises[Wing.RIGHT, b] - rises[Wing.RIGHT, f]
@@ -184,7 +96,7 @@ class FreeReference:
     """The free half-stroke currents per wing, calibrated and slowly re-baselined.
 
     ``excess_a(stats)`` gives i_h − free_h(V) − offset per (wing, half-stroke), A; ``rise``
-    the same over the calibrated margin (ρ, see the module docstring); ``adapt`` moves the
+    the same over the calibrated margin (ρ: 0 free, 1 at the bound); ``adapt`` moves the
     offsets toward this wingbeat's i_h − free_h(V) (call it only on wingbeats that look
     free): a running mean over the first ``baseline_wingbeats`` calls, an exponential
     average over that many afterwards. Offsets stay within ``baseline_limit`` of the free
@@ -281,7 +193,13 @@ class FreeReference:
 
 
 class StrikeDetector:
-    """Collision events with one of six directions (see the module docstring)."""
+    """Collision events with one of six directions, judged once per wingbeat.
+
+    A wing counts as struck when :func:`struck_in_flight` holds and, in flight, its loaded
+    half rose suddenly (:meth:`_sudden`). Hits in ``confirm_wingbeats`` of the last
+    ``window_wingbeats``, at least ``min_span_wingbeats`` apart, confirm an event; the wings
+    then raise none until free for ``clear_wingbeats``. Wingbeats with the wings more than
+    ``max_differential_v`` apart twice in a row are not judged."""
 
     def __init__(
         self,
@@ -370,8 +288,8 @@ class StrikeDetector:
 
     def _sudden(self, wing: Wing, half: HalfStroke, top: float) -> bool:
         """Whether ``wing``'s loaded ``half`` (its rise ρ ``top``) rose suddenly, not onto a
-        plateau (module docstring): beyond ``sustained_rise``, or ``min_jump`` above its
-        median over the last judged wingbeats."""
+        plateau as in a gust: beyond ``sustained_rise``, or ``min_jump`` above its median
+        over the last judged wingbeats (a median below 0 counts as 0)."""
         if top >= self._sustained_rise or not self._judged:
             return True
         plateau = float(np.median([r[wing, half] for r in self._judged]))
@@ -379,7 +297,7 @@ class StrikeDetector:
 
     def _confirmation(self, stats: WingbeatStats) -> list[CollisionEvent]:
         """An event once ``confirm_wingbeats`` wingbeats of the window held a hit, of any
-        wing and sweep (see the module docstring)."""
+        wing and sweep (the recoil spreads one touch's hits over both)."""
         hits = [h for h in self._hits if h is not None]
         if len(hits) < self._confirm or hits[-1].index - hits[0].index < self._span:
             return []

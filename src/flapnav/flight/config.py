@@ -34,7 +34,7 @@ class ModelParams:
 
 @dataclass(frozen=True)
 class AltitudeGains:
-    """Altitude ARC (seed-facts, Control). Bounds: mass 11-18 g as flappy; V_0 and the
+    """Altitude ARC (the paper's, docs/model.md). Bounds: mass 11-18 g as flappy; V_0 and the
     disturbance force (ground effect, gusts, model error) bounded by the thrust map's spread."""
 
     k_surface_per_s: float = 4.0  # k_sz: ż_eq = ż_r − k·e_z

@@ -1,30 +1,11 @@
 """The adaptive robust controller (ARC) of the paper, through wing kinematics only.
 
-Two channels, each a sliding surface with model compensation, a linear stabilising term, the
-robust term −h²·s/(4ε) and parameter adaptation projected onto known bounds:
-
-altitude   m·ṡ_z = K_z·V_s + Φ_zᵀ·Θ_z,  s_z = ż − ż_eq,  ż_eq = ż_r − k_sz·(z − z_r),
-           K_z = K_u·cosφ·cosθ,  Φ_z = [−(g + z̈_eq), −K_z, 1],  Θ_z = [m, V_0, d_z];
-attitude   I·ṡ_ω = K_ω·u_ω + τ_0 + d − ω×Iω − I·ω̇_eq,  s_ω = ω − ω_eq,
-           ω_eq = −k_R·e_R (e_R the attitude error from the desired thrust direction and
-           heading), u_ω = (δV, V_b, σ), τ_0 the trims, adapted in flight.
-
-The desired thrust direction comes from an outer position loop (desired acceleration from
-position and velocity error plus the reference's feed-forward). With V = ½m·s² + ½θ̃ᵀΓ⁻¹θ̃
-the adaptation θ̂̇ = Proj(Γ·Φ·s) cancels the parameter-error term and the linear and robust
-terms make V̇ ≤ −k·s² + ε (Yao's ARC): the robust term alone guarantees the transient and
-final accuracy with the parameters anywhere in their bounds.
-
-Attitude before thrust (``attitude_first``, in flight but not at take-off or landing): a
-wing driven beyond ``stroke_stop_v`` has its stroke on the stops and lifts no more, so a
-roll command that asks one wing for more than that, on top of the collective, would be
-lost. The collective gives way instead: V_s ≤ stroke_stop_v − |δV|. A robot carrying 7 g
-flies at 12.3-13 V; after a touch of one wing the differential rose to 1.7 V while the
-collective rose to 14 V, one stroke stayed on its stop for two seconds, the body rolled
-0.45 rad and the robot swung a metre sideways, back into the wall, and over (three of 90
-battery flights; with this, all three held and sensed the wall). At take-off the
-ground holds the robot: there the collective must win (capped, a loaded robot could not
-climb out of ground effect).
+An outer position loop gives the desired thrust direction. Two channels, altitude (the
+collective V_s, adapting mass, thrust offset and disturbance) and attitude (a rate loop on
+the differential, bias and split, adapting the trims), each combine model compensation, a
+linear stabilising term, the robust term −h²·s/(4ε) and adaptation projected onto known
+bounds. In flight, attitude comes before thrust (``attitude_first``): no wing is driven
+beyond ``stroke_stop_v``. The reasons are in docs/model.md (Controller).
 """
 
 from __future__ import annotations
@@ -175,9 +156,13 @@ def arc_update(
     adapt_altitude: bool,
     out: np.ndarray,
 ) -> None:
-    """The control law (see the module docstring); ``out`` = (V_s, δV, V_b, σ) unclipped.
+    """The control law; ``out`` = (V_s, δV, V_b, σ) unclipped.
 
-    ``ref`` = (position 3, velocity 3, acceleration 3, yaw, settle)."""
+    ``ref`` = (position 3, velocity 3, acceleration 3, yaw, settle). Altitude:
+    m·ṡ_z = K_z·V_s + Φ_zᵀ·Θ_z, s_z = ż − ż_eq, ż_eq = ż_r − k_sz·(z − z_r),
+    K_z = K_u·cosφ·cosθ, Φ_z = [−(g + z̈_eq), −K_z, 1], Θ_z = [m, V_0, d_z]. Attitude:
+    s_ω = ω − ω_eq, ω_eq = −k_R·e_R, e_R the error from the desired thrust direction and
+    heading."""
     g = P[P_G]
     velocity = np.empty(3)
     _cascade_step(v_sos, v_state, velocity_raw, velocity)
@@ -382,7 +367,7 @@ class AdaptiveRobustController:
         )
         o = self._out
         kinematics = WingKinematics(o[0], o[1], o[2], o[3]).clipped()
-        # attitude before thrust: no wing driven beyond the stroke's stops (module docstring)
+        # attitude before thrust: no wing driven beyond the stroke's stops (docs/model.md)
         most_v = self.params.model.stroke_stop_v - abs(kinematics.differential_v)
         if self.attitude_first and kinematics.amplitude_v > most_v:
             kinematics = replace(kinematics, amplitude_v=max(most_v, 0.0))

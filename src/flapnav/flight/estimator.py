@@ -1,17 +1,11 @@
 """State estimation from the robot's own sensors: IMU (1 kHz) and motion capture (200 Hz).
 
-A complementary estimator. The IMU predicts: attitude by integrating the gyro (minus its
-estimated bias), velocity and position by integrating the specific force rotated to the
-world (minus its estimated bias, plus gravity). Each motion-capture sample is a pose from
-``mocap_delay_s`` ago: it is compared with the estimate *at that time* (kept in a short
-history), and the innovation corrects the present state — position, velocity and
-accelerometer bias through a third-order observer with its poles at
-``position_bandwidth_rad_s``, attitude and gyro bias through a second-order one. When motion
-capture is absent (a dropout), the same IMU integration carries the horizontal position on
-(dead reckoning: the body-frame motion rotated by the estimated heading, as in the paper) and
-the reported position uncertainty grows from the velocity and accelerometer-bias errors.
-
-The arithmetic is compiled (numba); the class keeps the state arrays.
+A complementary estimator: the IMU (less its estimated biases) predicts attitude, velocity
+and position; each motion-capture pose, ``mocap_delay_s`` old, is compared with the
+estimate of that time (a short history) and the innovation corrects the present state
+(position, velocity and accelerometer bias through a third-order observer, attitude and
+gyro bias through a second-order one). Through a dropout it dead-reckons and reports a
+growing position uncertainty. The arithmetic is compiled (numba). See docs/model.md.
 """
 
 from __future__ import annotations

@@ -1,30 +1,11 @@
 """Ground sensing from the cycle-averaged motor currents (flight software).
 
-Interface: ``GroundDetector(calibration).update(stats: WingbeatStats) -> list[GroundEvent]``,
-once per completed wingbeat; :attr:`GroundDetector.estimate` holds the latest
-:class:`~flapnav.flight.events.ClearanceEstimate` (None until the smoothing window is full),
-:attr:`GroundDetector.state` the confirmed :class:`ClearanceState`.
-
-Per wing, the cycle-mean current and drive amplitude are averaged over the last
-``smoothing_wingbeats`` wingbeats. Against the calibrated 3.3 c̄ threshold i₃.₃(V) of each
-wing at its own amplitude (:meth:`GroundCalibration.threshold_a`), the relative current
-r = i / i₃.₃(V) (both wings' mean) gives the state: ``TOO_HIGH`` above the band's upper
-edge, ``TOO_LOW`` below its lower edge, ``IN_BAND`` between; the edges are the calibrated
-currents at the band's clearances (``band_chords``, default 2.8-3.8 c̄) over i₃.₃(V). A new
-state is confirmed after ``confirm_wingbeats`` wingbeats in a row; each confirmed change is
-a :class:`GroundEvent`. Wingbeats the caller marks ``disturbed`` (a wing strike
-lifts the current for reasons other than the ground) are left out.
-
-The continuous estimate inverts each wing's calibrated current-vs-clearance curve at its
-amplitude (:func:`invert_curve`). The drag in the stroke plane, hence the current, is
-smallest near 2.3 c̄ and rises again closer to the ground, so below the curve's minimum the
-current says nothing new: the estimate is taken on the branch above the minimum and, where
-the current also matches a clearance below it, that one is given as the alternative (the
-reading is ambiguous). Above a ceiling (the current within ``ceiling_fraction`` of the
-ground-effect depth from its far-field value, about 4-5 c̄) the curve is flat and no clearance
-is given. Limits: the wingbeat's voltage must be near the calibrated 10-15 V (the table is
-extrapolated linearly outside); at 14-15 V on the simulated stand the stroke reaches its
-hinge limit below ~3 c̄ and the curve's minimum moves up to ~3 c̄.
+``GroundDetector(calibration).update(stats)`` judges one completed wingbeat. The smoothed
+cycle-mean current over the calibrated 3.3 c̄ current at each wing's amplitude gives the
+:class:`~flapnav.flight.events.ClearanceState` (above, in or below the band, confirmed over
+a few wingbeats, each change a :class:`GroundEvent`); the inverted current-against-clearance
+curve (:func:`invert_curve`) gives the continuous :attr:`GroundDetector.estimate`. The
+reasons are in docs/model.md (Perception).
 """
 
 from __future__ import annotations
@@ -102,10 +83,11 @@ def invert_curve(
 
 
 class GroundDetector:
-    """Clearance state and estimate from the cycle-mean currents (see the module docstring).
+    """Clearance state and estimate from the cycle-mean currents.
 
     Args:
-        calibration: the ground calibration (default: the package's).
+        calibration: the ground calibration (default: the package's); its ``band_chords``
+            (default 2.8-3.8 c̄) are the band's edges.
         smoothing_wingbeats: wingbeats averaged per reading.
         confirm_wingbeats: wingbeats in a row a new state needs to be confirmed.
         relative_scatter: one wingbeat's cycle-mean current scatter over its value (for the

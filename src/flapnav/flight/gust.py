@@ -1,37 +1,10 @@
 """Gust sensing: a sustained, smooth change of both wings' loading (flight software).
 
-Interface: ``GustDetector(bounds).update(stats: WingbeatStats) -> list[GustEvent]``, once per
-completed wingbeat.
-
-A gust changes the air speed over the wings smoothly and for many wingbeats; a strike is an
-impact that lifts one half-stroke's current far above its free value. Per wing and
-half-stroke, the excess δ = i_h − free_h(V) − o over the calibrated free current
-(:class:`~flapnav.flight.collision.FreeReference`, with its own baseline offset o, which
-follows slow common changes — clearance, far field — over ``baseline_wingbeats`` while all
-is quiet), in amperes (not each wing's relative change: a change of the aerodynamic load
-moves both wings' currents by the same amperes, whatever the constant current each shunt
-also carries), is averaged over ``smoothing_wingbeats``. The signatures below are compared
-with ``axial_threshold`` / ``side_threshold`` times the four free currents' mean ī, but at
-least ``axial_floor_a`` / ``side_floor_a`` (at low voltage the ADC's noise decides). Two
-signatures, measured on the simulated stand (1 m/s, 8-15 V; in units of ī):
-
-- wind along the body axis: a head wind loads both wings' forward sweep and unloads their
-  backward sweep (δ_fwd − δ_bwd ≈ +0.8 to +1.2 %), a tail wind the reverse; each wing must
-  show at least half the threshold, with the same sign ("a rise on both wings");
-- wind from the side: the downwind wing's current rises, the upwind wing's falls
-  (δ_right − δ_left ≈ +1.3 % for wind from the left); the two must have opposite signs,
-  the smaller at least a fifth of the larger (one wing grazing a wall moves only its own).
-
-A change common to all four half-strokes (ground effect, a voltage change) is neither. The
-larger signature, over its threshold, names the side the wind blows from; it must hold for
-``confirm_wingbeats`` wingbeats in a row, with no half-stroke rising beyond
-``strike_rise`` of its strike bound in a strike's shape (the strike detector's signature, and
-resets the count), to raise a :class:`GustEvent`. The episode then lasts until the signature
-has been under half its threshold for ``clear_wingbeats``. The baseline learns each
-wingbeat only ``learn_delay_wingbeats`` later, and only if the signature stayed under half
-its threshold and no episode ran meanwhile: it must not learn the onset of a gust (whose
-end would then look like a gust the other way). It first learns from ``warmup_wingbeats``
-wingbeats without raising events (a third of a second; the robot takes off first).
+``GustDetector(bounds).update(stats)`` judges one completed wingbeat and returns the gust
+events it confirmed, with the side the wind blows from. A gust changes the air over both
+wings smoothly for many wingbeats, where a strike lifts one half-stroke at once: the
+detector looks in the smoothed excess currents for wind along the body axis and wind from
+the side. The reasons are in docs/model.md (Perception).
 """
 
 from __future__ import annotations
@@ -48,7 +21,14 @@ L, R = Wing.LEFT, Wing.RIGHT
 
 
 class GustDetector:
-    """Gust events with the side the wind blows from (see the module docstring)."""
+    """Gust events with the side the wind blows from.
+
+    Per wing and half-stroke the excess over the free current (A, with its own slow
+    baseline) is averaged over ``smoothing_wingbeats``. Axial wind: both wings' forward minus
+    backward excess of one sign; side wind: one wing's excess up, the other's down. Each is
+    compared with ``axial_threshold`` / ``side_threshold`` times the mean free current (at
+    least the ``*_floor_a``) and must hold ``confirm_wingbeats`` in a row with no strike-like
+    rise (``strike_rise``); an episode ends after ``clear_wingbeats`` under half of it."""
 
     def __init__(
         self,

@@ -1,25 +1,11 @@
 """The in-flight current model: how the free half-stroke currents move in free flight.
 
-The wall calibration's free currents (:class:`~flapnav.flight.calibration.WallBounds`) were
-measured on the stand: the body held still, the drive symmetric. A flying robot rotates,
-and its controller drives the two wings apart (δV, roll) and shifts their stroke (V_b,
-pitch); each moves current between the half-strokes. A body turning in yaw at ω_z speeds one
-wing's forward sweep through the air and slows its backward sweep, and the other wing's
-the other way round: in free flight a yaw rate of 1 rad/s moves the half-stroke rises ρ by
-about 1 (the mirrored pattern that, unexplained, looked like a touch of one wing). The
-model predicts each (wing, half-stroke)'s ρ as a linear function of ``FEATURES``: the
-wingbeat's mean body rates (gyro) and the wingbeat's before, and the drive's differential
-and bias step (the bias itself the ground calibration's bias response already takes out,
-:class:`~flapnav.flight.calibration.BiasResponse`); the strike detector subtracts the
-prediction before it judges a wingbeat (:class:`~flapnav.flight.collision.FreeReference`).
-Where a wingbeat has no gyro rates (a recording without IMU columns) the rate terms are
-left out (taken as 0), and the wingbeat is judged with the drive terms alone.
-
-The coefficients are fitted by least squares over the wingbeats of free flights that look
-free (:func:`fit_flight_model`; ``flapnav calibrate flight`` flies the sorties or reads
-recorded flights). ``src/flapnav/data/flight_model.json`` is the package default, made by
-that command (its ``source`` says how); loading validates it and raises
-:class:`~flapnav.config.ConfigError` naming the file and key.
+The wall calibration's free currents were measured on the stand, the body held still and
+the drive symmetric. In flight the body turns and the controller drives the wings apart;
+each moves current between the half-strokes. The model predicts each (wing, half-stroke)'s
+rise ρ as linear in ``FEATURES`` (the gyro's body rates over this wingbeat and the one
+before, the drive's differential and bias step; rate terms 0 without a gyro), fitted by
+:func:`fit_flight_model` (``flapnav calibrate flight``). Reasons: docs/model.md (Perception).
 """
 
 from __future__ import annotations
@@ -88,7 +74,8 @@ class FlightModelDoc:
 
 @dataclass(frozen=True)
 class FlightModel:
-    """ρ per unit of each feature, per (wing, half-stroke) (see the module docstring)."""
+    """ρ per unit of each feature, per (wing, half-stroke); the package default is
+    ``flapnav/data/flight_model.json`` (its ``source`` says how it was made)."""
 
     coefficients: dict[tuple[Wing, HalfStroke], tuple[float, ...]]
     residual_rise: dict[tuple[Wing, HalfStroke], float]  # rms of ρ after the model

@@ -1,15 +1,11 @@
 """The mission state machine: take off, (search the ground), hover, follow the route, land.
 
-It produces the controller's `Reference` from the estimate, and composes the navigation
+It produces the controller's `Reference` from the estimate and composes the navigation
 behaviours (`flapnav.flight.navigation`): with ``sense_ground`` the altitude comes from the
-terrain follower (first the REFERENCE manoeuvre over the pad — hover out of ground effect,
-descend to the clearance, hover — then the ground search: hold until the ground is
-confirmed), otherwise from the height the robot rested at (flat world); with
-``avoid_walls`` confirmed strikes make the wall avoider retreat and shift the route.
-
-Heights: the robot knows its own geometry — the stroke plane's height above its body origin
-and above the ground when it stands on its landing gear — and flies its stroke plane at the
-mission's clearance above the ground.
+terrain follower, after the REFERENCE manoeuvre over the pad and the ground search, else
+from the height the robot rested at; with ``avoid_walls`` confirmed strikes make the wall
+avoider retreat and shift the route. The robot flies its stroke plane, whose height on its
+gear it knows, at the mission's clearance. Reasons: docs/model.md (Missions and behaviours).
 """
 
 from __future__ import annotations
@@ -67,8 +63,7 @@ class MissionPlan:
     land: bool = True
     # the take-off climbs decisively: a slow climb leaves the landing ring on the floor
     # while the thrust barely carries the weight, and a loaded robot then tips on the ring's
-    # edge and skids sideways (dynamic rollover; with 7 g, 8 of 40 take-offs rolled beyond
-    # 0.5 rad at 0.05 m/s and none at 0.10 m/s)
+    # edge and skids sideways (dynamic rollover)
     climb_speed_m_s: float = 0.10
     descent_speed_m_s: float = 0.05  # the landing's
     goal_tolerance_m: float = 0.03

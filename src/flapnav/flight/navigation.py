@@ -1,27 +1,11 @@
 """Navigation behaviours from wing loading alone: terrain following and wall avoidance.
 
-Each behaviour is a small object fed what perception reports once per wingbeat (a clearance
-estimate, collision events) and asked by the mission for its share of the reference:
-
-- `TerrainFollower` keeps a belief of the ground height below the robot. Where the clearance
-  estimate of the current-vs-clearance curve is unambiguous and precise enough, the ground is
-  the believed stroke-plane height minus the estimated clearance (going beyond the paper's
-  threshold feed-forward); where the current only says "no ground effect" (too high) or
-  "closer than the drag minimum" (too low), the belief is pushed just far enough to agree. The
-  altitude reference is that ground plus the mission clearance, slew-limited. On a rising
-  slope (from the recent readings) the landing ring's leading edge is nearer the ground
-  than the body, so the mission adds ring reach × slope to the clearance. This is the only
-  source of altitude over unknown terrain: the flight software never knows the terrain.
-  Its samples (the map, and the slope) are the readings deeper in ground effect than
-  ``map_max_chords`` that the belief's plausibility limit left as they were.
-- `WallAvoider`: on a confirmed strike, retreat opposite to the sensed direction, shift the
-  route sideways (away from the obstacle; head-on strikes shift to one side and switch side
-  if struck there too; turning an ongoing shift back takes two one-wing strikes in a row),
-  and rejoin the route once past the strike point. A strike is placed at the robot's
-  closest approach in the sensed direction since its first counted wingbeat.
-
-The robot keeps its heading (yaw 0: body axes = world axes), so a sensed direction is also a
-world direction.
+Each behaviour is fed what perception reports once per wingbeat and gives the mission its
+share of the reference. :class:`TerrainFollower` keeps a belief of the ground height below
+the robot (the only source of altitude over unknown terrain) and gives a slew-limited
+altitude reference; :class:`WallAvoider` answers a confirmed strike by retreating, shifting
+the route sideways and rejoining it past the strike. The robot keeps its heading, so a
+sensed direction is a world direction. Reasons: docs/model.md (Missions and behaviours).
 """
 
 from __future__ import annotations
@@ -48,27 +32,20 @@ STRIKE_REACH_M: dict[Direction, tuple[float, float]] = {
 }
 
 
-ONE_WING_BALANCE = 1.9  # |balance| from which a strike in flight was one wing's (no gyro)
-# |roll after the touch| from which it was one wing's, per sweep: a touch in a backward
-# sweep rolls the body more, that of one wing and that of a wall met by both alike
+ONE_WING_BALANCE = 1.9  # ρ: |balance| from which a strike in flight was one wing's (no gyro)
+# rad/s: the roll after the touch from which it was one wing's, per sweep: a touch in a
+# backward sweep rolls the body more, that of one wing and that of a wall met by both alike
 ONE_WING_ROLL_RAD_S = {HalfStroke.FORWARD: 0.7, HalfStroke.BACKWARD: 1.4}
-# a wall across the route met by both wings in a backward sweep steps the yaw little (the
-# other wing's touch takes back what the leading one's gave: at most 2.02 rad/s in the 50
-# such battery flights with a step, 0-7 g), a touch of one wing by its whole push (1.2-9
-# rad/s in 168, 109 of them beyond 2.5): from a step of STRONG_STEP_RAD_S a backward
-# sweep's roll of STRONG_STEP_ROLL_RAD_S says one wing (with 7 g, two touches of one wing
-# rolled the body only 0.9 and 1.3 rad/s). Forward, walls met by both wings stepped the yaw
-# by up to 3.8 rad/s: the step's size says nothing there.
+# rad/s: in a backward sweep a wall met by both wings steps the yaw little (the other wing's
+# touch takes back what the leading one's gave), a touch of one wing by its whole push, so
+# from a step of STRONG_STEP_RAD_S a smaller roll, STRONG_STEP_ROLL_RAD_S, says one wing.
+# Forward, walls met by both wings step the yaw as much: the step's size says nothing there.
 STRONG_STEP_RAD_S = 2.5
 STRONG_STEP_ROLL_RAD_S = 0.8
 # a wall met by both wings pushes the body back with both, above its centre of mass: it
-# pitches the body the more, a touch of one wing rolls it the more, for the same push. Below
-# RATIO_ROLL_RAD_S of roll (where both kinds roll the body alike: 0.7-1.4 rad/s ahead, with
-# a small yaw step; walls met by both wings, most with 7 g, rolled the body 0.96-1.36 rad/s
-# and pitched it 1.75-2.68 rad/s) a roll says one wing only from ONE_WING_ROLL_PER_PITCH of
-# the pitch: the walls met by both wings that rolled the body as much as one wing rolled
-# 0.40-0.72 of their pitch, one-wing touches 0.85 and more (1,140 battery flights of 0-7 g,
-# both sweeps)
+# pitches the body the more, a touch of one wing rolls it the more, for the same push.
+# Below RATIO_ROLL_RAD_S (rad/s) of roll, which both kinds can reach, a roll says one wing
+# only from ONE_WING_ROLL_PER_PITCH (roll over pitch) of the pitch
 RATIO_ROLL_RAD_S = 2.0
 ONE_WING_ROLL_PER_PITCH = 0.75
 # the wingbeats after the touch over which its roll is read, per sweep: a touch in a
@@ -111,30 +88,14 @@ def one_wing_touch(roll: float, step: float, pitch: float, sweep: HalfStroke) ->
 
 
 def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
-    """The direction of a strike in flight: the sweep from the route's travel, the wing(s)
-    from the touch the gyro saw (or, without a gyro, from the strike's balance).
+    """The direction of a strike in flight, where the currents' own reading is unreliable.
 
-    On the stand a strike raises the struck wing's loaded half-stroke most, which tells the
-    wing and the sweep. In flight the body recoils from the touch and rocks the other wing,
-    and then the controller reacts: flown into walls from six directions (``flapnav
-    strikes``), the raw direction of the first strike was right in 6 flights of 30. The
-    sweep the currents cannot say; but a robot flying a route leg with a body-x component
-    runs into what is ahead of it (behind it, flying backward), also when the strike is
-    confirmed while it backs off (confirmation can come a second after the touch that
-    started the retreat).
-
-    The wing(s), where the gyro saw the touch begin (:meth:`~flapnav.flight.body.
-    BodyRates.touch`): the yaw rate's first step goes toward the struck wing's side in the
-    sweep's sense s (+1 forward, −1 backward), so the left wing when s · step > 0. One wing
-    alone when the roll that followed (:func:`roll_turn`: over the two wingbeats where it
-    is strongest) is at least :func:`one_wing_roll_rad_s` (the sweep's
-    ``ONE_WING_ROLL_RAD_S``, less after a strong step in a backward sweep), of the sign
-    opposite to the step's and, unless it is large, a share of the pitch
-    (:func:`one_wing_touch`); both wings otherwise (a wall across the route steps the
-    yaw too, as one wing leads, but less, and rolls the body less, or either way, and
-    pitches it more), and when no step was seen.
-    Without a gyro the balance decides alone: one wing from ±``ONE_WING_BALANCE``. On a leg
-    along body y, or with neither, the sensed direction stands."""
+    The sweep comes from the route's travel: the robot runs into what lies ahead of it
+    (behind it, flying backward). The wing(s) from the touch the gyro saw: the yaw step goes
+    toward the struck wing's side in the sweep's sense s (+1 forward, −1 backward), so the
+    left wing when s · step > 0; one wing alone when :func:`one_wing_touch`, both otherwise.
+    Without a gyro the balance decides (one wing from ±``ONE_WING_BALANCE``); on a leg along
+    body y, or with neither, the sensed direction stands."""
     along = float(travel[0])
     if abs(along) < 0.3:
         return event.direction
@@ -205,7 +166,12 @@ class TerrainSample:
 
 
 class TerrainFollower:
-    """The ground-height belief and the altitude reference it gives (see module docstring)."""
+    """The ground-height belief and the altitude reference it gives.
+
+    An unambiguous, precise clearance estimate puts the ground at the stroke plane's height
+    minus the clearance; a reading of "no ground effect" or "closer than the drag minimum"
+    pushes the belief just far enough to agree. Samples (the map, the slope) are readings
+    deeper than ``map_max_chords`` that the plausibility limit left as they were."""
 
     def __init__(self, params: TerrainParams, chord_m: float) -> None:
         self.params = params
@@ -391,16 +357,10 @@ class WallAvoider:
         """Record the strike and start the avoidance manoeuvre.
 
         ``path_m``: the believed positions (N × 3, or one position) since the strike's first
-        counted wingbeat. The direction is first resolved against the motion
-        (:func:`resolve_direction`); the strike is placed from the position farthest along
-        it, the closest approach: the robot touched there and was pushed back (the
-        confirming wingbeats may come a second later, after the touch).
-        The sideways shift goes away from the struck side when one wing was struck; a
-        strike of both wings (head-on) keeps going the way the robot already shifted, until
-        the largest offset, then tries the other side. A one-wing strike that would turn an
-        ongoing shift back needs a second in a row: going round an obstacle's edge the
-        inner wing, the one that says "keep going", is the one that touches, and a reading
-        of one wing can still be wrong (head-on touches where one wing led)."""
+        counted wingbeat; the strike is placed at the one farthest in the resolved direction
+        (:func:`resolve_direction`), the closest approach. The route shifts away from a
+        one-wing strike; a head-on one keeps the way it shifts, turning at the largest
+        offset; turning an ongoing shift back takes two one-wing strikes in a row."""
         direction = resolve_direction(event, travel)
         toward = direction_vector(direction)
         path = np.atleast_2d(np.asarray(path_m, dtype=float))

@@ -1,37 +1,11 @@
 """The perception pipeline: wingbeat statistics feeding the three detectors, sample by sample.
 
-``Perception.update(t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a)``
-(or ``update_frame(frame)``) takes one sample and returns the events it confirmed: the same
-object runs online in flight and offline on a recording (``flapnav sense``). Where samples
-carry the gyro's body rates (``gyro_*_rad_s``), the strike detector judges each wingbeat
-against free currents moved by the body's rotation and the drive (the in-flight model,
-:mod:`flapnav.flight.inflight`), and each collision event carries the touch that began it
-as the gyro saw it (:meth:`~flapnav.flight.body.BodyRates.touch`: the first yaw-rate step
-from ``touch_lookback_s`` before its first counted wingbeat, and the roll that followed:
-an event is held until the gyro covers that roll, and :meth:`Perception.flush` gives out
-what is still held when a recording ends); without them, by the drive alone. With
-``record=True`` it also keeps every wingbeat's statistics, clearance estimate and strike
-rises (:attr:`history`) for figures. Each wingbeat's means are first corrected for the
-drive bias (the ground calibration's :class:`~flapnav.flight.calibration.BiasResponse`,
-when it has one), as all calibrations were made without bias. Wingbeats in which a
-half-stroke rises beyond ``strike_like_rise`` of its strike bound, in a strike's lopsided
-shape, are kept from the ground detector (a rise of both halves alike is the ground's).
-Wingbeats driven outside what the calibrations cover (amplitude or bias more than
-``range_margin_v`` beyond their measured ranges, or a split-cycle σ beyond ``max_split``:
-the yaw input moves current between the half-strokes and, out of ground effect where it
-saturates, the cycle mean by as much as the ground effect) go to no detector at all:
-extrapolated free currents are not trustworthy enough for signals of a few per cent; nor
-do the first ``settle_wingbeats`` (the motors' start-up). :attr:`skipped_wingbeats` counts both.
-
-In flight the stand's calibrations are first referenced to the flying robot
-(:class:`~flapnav.flight.reference.FlightReference`, given as ``reference``): wingbeats the
-caller marks with a known clearance (``reference_clearance_chords``: the mission's
-REFERENCE hovers over the take-off pad) feed the reference and reach no detector (those
-marked 0, the rest of that manoeuvre, reach neither); until the reference has a wingbeat
-nothing is sensed; afterwards every wingbeat is corrected by it first. Online the flight
-software marks them from its mission; offline the recording's ``reference_clearance_chords``
-column does (a flight log has it), so the same wingbeats reach the same detectors in the
-same state. :attr:`sensed` says whether the last call fed a wingbeat to the detectors.
+``Perception.update(...)`` (or ``update_frame``) takes one sample and returns the events it
+confirmed; the same object runs in flight and on a recording (``flapnav sense``). Each
+wingbeat is first corrected by the in-flight reference and for the drive bias, so that the
+stand's calibrations apply; wingbeats outside what they cover reach no detector, and
+strike-like ones are kept from the ground detector. The reasons are in docs/model.md
+(Perception); docs/extending.md (Inside ``Perception``) shows how to replace a detector.
 """
 
 from __future__ import annotations
@@ -50,9 +24,9 @@ from flapnav.flight.reference import FlightReference
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats, WingbeatTracker, WingStats
 from flapnav.frames import SensorFrame
 
-# The longest a collision event is confirmed after its first counted wingbeat: the strike
-# window (40 wingbeats, about 1.2 s; up to 1.6 s measured in the strike batteries). The gyro
-# is kept for the touch's look-back, this and the hold after confirmation.
+# s: the longest a collision event is confirmed after its first counted wingbeat: the strike
+# window (40 wingbeats, about 1.2 s) and a margin for slower wingbeats. The gyro is kept for
+# the touch's look-back, this and the hold after confirmation.
 CONFIRM_AFTER_IMPACT_S = 1.9
 
 
@@ -73,7 +47,13 @@ class WingbeatRecord:
 
 
 class Perception:
-    """Wingbeat tracker + ground, strike and gust detectors (see the module docstring)."""
+    """Wingbeat tracker + ground, strike and gust detectors.
+
+    Wingbeats with an amplitude or bias more than ``range_margin_v`` beyond the calibrations'
+    ranges, a split beyond ``max_split`` or among the first ``settle_wingbeats`` are skipped
+    (:attr:`skipped_wingbeats`); those rising beyond ``strike_like_rise`` in a strike's shape
+    are kept from the ground detector. ``record=True`` keeps every wingbeat in
+    :attr:`history`. A ``reference`` is fed and used as :meth:`update` says."""
 
     def __init__(
         self,
@@ -134,6 +114,11 @@ class Perception:
         gyro_y_rad_s: float = math.nan,
         gyro_z_rad_s: float = math.nan,
     ) -> list[Event]:
+        """Take one sample; the events it confirmed. With a ``reference``, a positive
+        ``reference_clearance_chords`` (c̄) feeds the wingbeat to it and to no detector, 0
+        to neither; nothing is sensed before it has a wingbeat, every later wingbeat is
+        corrected by it. Without gyro rates (NaN), strikes are judged by the drive alone.
+        :attr:`sensed` says whether this call fed a wingbeat to the detectors."""
         self.sensed = False
         released: list[Event] = []
         if not math.isnan(gyro_x_rad_s):

@@ -1,31 +1,11 @@
-"""In-flight referencing of the stand's calibrations.
+"""In-flight referencing of the stand's calibrations (flight software).
 
-The calibrations are measured on the test stand, with the nominal robot and the torso fixed.
-In free flight the body rocks with every stroke, which changes the wing loading — little in
-the cycle mean (≈ 1 %) but a lot in how it splits between the half-strokes: the backward
-half-stroke draws noticeably more than on the stand, as much as a strike would. And a robot
-is never the nominal one: a softer spring, a heavier wing or a shifted stroke mid-point move
-the drive off resonance, which scales the current and deepens or flattens its ground-effect
-dip (seen in randomised flights: read against the nominal curve, the same 3.3 c̄ gave
-estimates from 2.7 to 4.8 c̄).
-
-So before it senses anything the robot references itself at clearances it knows. It took off
-from a pad it stood on, so the pad's height is known, and the motion capture gives its own
-height: the mission hovers out of ground effect, then descends slowly to the mission clearance
-above the pad, and marks those wingbeats with the clearance (chords). Per wing, the
-cycle-mean current i at a known clearance h and the wingbeat's amplitude V is modelled as
-
-    i = s · (c_far(V) − k · (c_far(V) − c(h, V)))
-
-with c the stand's calibrated curve (``GroundCalibration``): s scales the current, k the
-ground-effect depth. (s, s·k) is a linear least-squares fit over the marked wingbeats, with
-a weak prior k = 1 (worth ``prior_wingbeats`` wingbeats at 3.3 c̄) so that a reference made
-far from the ground alone gives k = 1. Each half-stroke's mean gets its own scale against
-the stand's free half-stroke current at that clearance (the wall calibration was made at
-3.3 c̄; its free currents follow the cycle-mean curve). From then on every wingbeat is
-corrected into what the stand would have measured: the cycle mean to
-c_far − (c_far − i/s)/k, the half-strokes by their scales. The stand's thresholds then
-apply to the flying robot.
+The stand holds the nominal robot still; a flying robot rocks, which loads its backward
+half-strokes, and is never the nominal one, so its current scale and ground-effect depth
+differ. Over wingbeats flown at known clearances h (over the take-off pad), each wing's
+cycle-mean current is fitted as i = s·(c_far − k·(c_far − c(h))), c the stand's curve, and
+each half-stroke gets a scale; later wingbeats are corrected into what the stand would have
+measured. The reasons are in docs/model.md (Perception).
 """
 
 from __future__ import annotations
@@ -41,7 +21,12 @@ MIN_DEPTH_GAIN, MAX_DEPTH_GAIN = 0.5, 2.0  # beyond these a fit amplifies noise,
 
 
 class FlightReference:
-    """Accumulates the reference wingbeats (known clearances); then corrects wingbeats."""
+    """Accumulates the reference wingbeats (known clearances); then corrects wingbeats.
+
+    (s, s·k) per wing is a linear least-squares fit with a weak prior k = 1, worth
+    ``prior_wingbeats`` wingbeats at 3.3 c̄, so that a reference made far from the ground
+    alone gives k = 1. Each half-stroke's scale is against the stand's free half-stroke
+    current at that clearance."""
 
     def __init__(
         self, ground: GroundCalibration, bounds: WallBounds, prior_wingbeats: float = 1.0
@@ -92,7 +77,8 @@ class FlightReference:
         self.half_scale = self._half_sums[:, :, 0] / self._half_sums[:, :, 1]
 
     def correct(self, stats: WingbeatStats) -> WingbeatStats:
-        """The wingbeat as the stand would have measured it."""
+        """The wingbeat as the stand would have measured it: the cycle mean
+        c_far − (c_far − i/s)/k, the half-strokes divided by their scales."""
         wings = []
         for w, wing in enumerate(Wing):
             s = stats.wing(wing)

@@ -133,7 +133,7 @@ class FlightSoftware:
 
         Wingbeats the mission flies at a known clearance (its two REFERENCE hovers)
         calibrate the in-flight reference (logged as ``reference_clearance_chords``, so that
-        a replay of the log does the same); before it, nothing is sensed; after it, every
+        ``flapnav sense`` on the log does the same); before it, nothing is sensed; after it, every
         wingbeat is corrected by it first."""
         known = self.mission.reference_clearance_chords(frame.t_s)
         if known > 0.0 and self.estimator.position_std_m(frame.t_s) > REFERENCE_MAX_STD_M:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-# Driver and command limits (flappy's environment ranges, flappy-facts §4).
+# Driver and command limits, V (the split σ: a fraction of the wingbeat): flappy's ranges.
 AMPLITUDE_RANGE_V = (0.0, 18.0)
 DIFFERENTIAL_RANGE_V = (-3.0, 3.0)
 BIAS_RANGE_V = (-3.5, 3.5)

@@ -1,34 +1,11 @@
 """Streaming wingbeat statistics of the two motor currents (flight software).
 
-Fed one sample at a time (``t_s``, both drive voltages, both sensed bus currents), at about
-2 kHz, uniform or not (at least ~1 kHz), exactly as the robot's microcontroller sees them or
-as a recording holds them.
-
-Processing per sample:
-
-1. Each current is low-passed at 200 Hz (the paper's filter): a 2nd-order Butterworth
-   designed with :func:`scipy.signal.butter` as second-order sections and run causally, one
-   sample at a time, in direct form I (its state is past inputs and outputs, so it stays
-   valid when the coefficients change). Non-uniform sampling is handled by redesigning the
-   sections for each sample's interval (designs cached by the rate rounded to 1 Hz).
-2. Each wing's wingbeat phase comes from its own drive voltage: the voltage minus its bias
-   (the previous wingbeat's time-weighted mean voltage, which is the split-cosine's bias V_b
-   whatever the split σ and amplitude) crosses zero upward at the start of the **forward**
-   sweep (toward the head: positive drive voltage drives the stroke forward, and at
-   resonance the stroke velocity follows the voltage) and downward at the start of the
-   **backward** sweep. Crossings are confirmed with a hysteresis of a fraction of the
-   amplitude (noisy recorded voltages) and timed by linear interpolation. So boundaries
-   follow the waveform actually driven, not a clock, and work on recordings.
-3. Between two upward crossings a wing accumulates running integrals over time of the
-   filtered current (trapezoid rule) and of the voltage and its square (each voltage sample
-   held over the interval that ends at it, as the driver holds a command), read at the
-   interpolated crossings: so half-stroke and cycle means are exact over crossing-to-crossing
-   intervals, not over whole samples. It keeps the half-strokes' peaks too. A wingbeat is
-   complete when both wings have closed a cycle; :meth:`WingbeatTracker.update` then
-   returns a :class:`WingbeatStats`.
-
-Cycles shorter than ``min_period_s`` or longer than ``max_period_s`` (a stopped motor, a
-glitch) are dropped, as is the partial cycle before the first crossing.
+Fed one sample at a time (about 2 kHz, uniform or not, at least ~1 kHz), as the robot's
+microcontroller sees them or a recording holds them. Each current is low-passed at 200 Hz
+(causal, redesigned for each sample interval). Each wing's wingbeat runs from an upward zero
+crossing of its drive voltage minus its bias (the forward sweep's start) to the next, so
+the boundaries follow the waveform actually driven, not a clock; the half-stroke and cycle
+means are integrals between the interpolated crossings.
 """
 
 from __future__ import annotations
@@ -125,7 +102,8 @@ def low_pass_sections(rate_hz: int, cutoff_hz: float, order: int) -> tuple[tuple
 
 
 class LowPass:
-    """Causal Butterworth low-pass, one sample at a time (direct form I per section)."""
+    """Causal Butterworth low-pass, one sample at a time (direct form I per section: its
+    state is past inputs and outputs, so it stays valid when the coefficients change)."""
 
     __slots__ = ("_cutoff_hz", "_order", "_state")
 
@@ -282,11 +260,13 @@ class _WingCycle:
 
 
 class WingbeatTracker:
-    """Per-wingbeat current statistics from a stream of samples (see the module docstring).
+    """Per-wingbeat current statistics from a stream of samples.
 
     Use :meth:`update` (or :meth:`update_frame`) once per sample; it returns a
-    :class:`WingbeatStats` on the sample that completes a wingbeat, else ``None``.
-    :attr:`filtered_current_a` holds the latest low-passed (left, right) currents.
+    :class:`WingbeatStats` on the sample that completes a wingbeat (both wings closed a
+    cycle), else ``None``. Crossings need a hysteresis of ``hysteresis_fraction`` of the
+    amplitude; cycles outside [``min_period_s``, ``max_period_s``] (a stopped motor, a
+    glitch) are dropped. :attr:`filtered_current_a` holds the latest low-passed currents.
     """
 
     def __init__(
