@@ -12,12 +12,6 @@ from flapnav.params import RobotParams
 from flapnav.sim.rig import StandConfig, run_stand, stand_plant
 
 MODEL = ModelParams()
-STALE = pytest.mark.xfail(
-    strict=True,
-    reason="issue 19 re-identified the winding (3.5 mN·m/A, 8 Ω): the thrust map is now "
-    "5.2 mN/V (firmware 3.75) and the pitch map -1.4e-3 N·m/V (firmware -0.59e-3); "
-    "flight/config.py ModelParams awaits re-identification by the flight-software owner",
-)
 
 
 def mean_torque_and_lift(kinematics: WingKinematics, wingbeats: int = 24):
@@ -34,7 +28,6 @@ def mean_torque_and_lift(kinematics: WingKinematics, wingbeats: int = 24):
         return p.aero.accumulated_torque_n_m() / steps, lift / steps
 
 
-@STALE
 def test_thrust_map():
     lift = {
         v: run_stand(StandConfig(v, None, 40), rng=np.random.default_rng(0)).summary["lift_n"]
@@ -50,9 +43,7 @@ def test_thrust_map():
     ("kinematics", "axis", "per_unit", "expected"),
     [
         (WingKinematics(10.0, differential_v=1.0), 0, 1.0, MODEL.roll_torque_n_m_per_v),
-        pytest.param(
-            WingKinematics(10.0, bias_v=1.0), 1, 1.0, MODEL.pitch_torque_n_m_per_v, marks=STALE
-        ),
+        (WingKinematics(10.0, bias_v=1.0), 1, 1.0, MODEL.pitch_torque_n_m_per_v),
         (WingKinematics(10.0, split=0.1), 2, 0.1, MODEL.yaw_torque_n_m_per_split),
     ],
 )

@@ -161,17 +161,32 @@ def _error_record(spec: TrialSpec, reason: str, detail: str = "") -> dict[str, A
     return record
 
 
+_WORKER_STOP: StopSignals | None = None  # a worker process's stop signals, for its lifetime
+
+
+def _worker_stop() -> StopSignals | None:
+    """In a worker process, its stop-signal guard (installed on first use); else None."""
+    global _WORKER_STOP
+    if multiprocessing.parent_process() is None:
+        return None
+    if _WORKER_STOP is None:
+        _WORKER_STOP = StopSignals().__enter__()
+    return _WORKER_STOP
+
+
 def guarded_trial(trial_fn: TrialFn, spec: TrialSpec) -> dict[str, Any]:
     """Run ``trial_fn(spec)``; an exception becomes an ``"error"`` record (also written to the
-    trial's ``error.json``) instead of propagating. Runs in the worker."""
+    trial's ``error.json``) instead of propagating. Runs in the worker; a worker that was
+    asked to stop starts no further trial."""
+    stop = _worker_stop()
+    if stop is not None and stop.signum is not None:
+        raise KeyboardInterrupt(f"trial {spec.index} not started: the worker was stopped")
     spec.run_dir.mkdir(parents=True, exist_ok=True)
     (spec.run_dir / ERROR_FILE).unlink(missing_ok=True)
     started = spec.run_dir / STARTED_FILE
     started.write_text(f"{os.getpid()}\n")
-    in_worker = multiprocessing.parent_process() is not None
     try:
-        with StopSignals() if in_worker else contextlib.nullcontext():
-            return trial_fn(spec)
+        return trial_fn(spec)
     except Exception as err:
         return _error_record(spec, f"{type(err).__name__}: {err}", traceback.format_exc())
     finally:
@@ -221,10 +236,17 @@ def _exit_reason(exitcode: int | None) -> str:
     return f"worker process died (exit code {exitcode})"
 
 
+def _quiet_trial(trial_fn: TrialFn, spec: TrialSpec) -> None:
+    """A trial in a process of its own; its outcome is read back from its folder, and a stop
+    request ends it quietly (its folder is complete, marked ``interrupted``)."""
+    with contextlib.suppress(KeyboardInterrupt):
+        guarded_trial(trial_fn, spec)
+
+
 def _isolated(trial_fn: TrialFn, spec: TrialSpec) -> dict[str, Any]:
     """Run one trial in a fresh process of its own; its death is then its own failure."""
     process = multiprocessing.get_context("spawn").Process(
-        target=guarded_trial, args=(trial_fn, spec), name=spec.name
+        target=_quiet_trial, args=(trial_fn, spec), name=spec.name
     )
     process.start()
     try:
