@@ -25,6 +25,7 @@ from flapnav.experiments.sweep import (
 )
 from flapnav.logs import read_log
 
+# one second on the pad: each trial ends out of time before lift-off (no_takeoff)
 SHORT = {"hover_s": 1.0, "time_limit_s": 1.0, "sense": False, "figures": False}
 WALL_CLOCK_KEYS = {"sim_wall_time_s", "real_time_factor"}
 
@@ -52,7 +53,7 @@ def test_trials_get_the_executor_seeds_and_write_summary(tmp_path: Path) -> None
         assert _metrics(trial.run_dir)["seed"] == seeds[k]
         assert _metrics(trial.run_dir)["randomized"] is True
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["status_counts"] == {"time_limit": 2}
+    assert summary["status_counts"] == {"no_takeoff": 2}
     assert summary["success_rate"] == 0.0
     flight_time = summary["distributions"]["flight_time_s"]
     assert flight_time["n"] == 2
@@ -102,7 +103,7 @@ def test_failing_trials_are_recorded_and_the_others_fly(tmp_path: Path) -> None:
         "hover", 4, workers=2, out_dir=tmp_path, progress=False, trial_fn=_failing_trial, **SHORT
     )
     statuses = [t.status for t in result.trials]
-    assert statuses == ["time_limit", "error", "error", "time_limit"]
+    assert statuses == ["no_takeoff", "error", "error", "no_takeoff"]
     assert result.trials[1].error == "RuntimeError: injected failure"
     assert result.trials[2].error == "worker process died (exit code 7)"
     for k in (1, 2):
@@ -111,7 +112,7 @@ def test_failing_trials_are_recorded_and_the_others_fly(tmp_path: Path) -> None:
         assert record["seed"] == result.trials[k].seed
     assert "Traceback" in json.loads((tmp_path / "trial-0001" / "error.json").read_text())["detail"]
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["status_counts"] == {"error": 2, "time_limit": 2}
+    assert summary["status_counts"] == {"error": 2, "no_takeoff": 2}
     assert summary["per_trial"][2]["error"] == "worker process died (exit code 7)"
 
 
