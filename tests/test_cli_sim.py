@@ -165,6 +165,7 @@ def test_bare_stepping_is_refused_while_a_plant_is_live() -> None:
         plant.close()
 
 
+@pytest.mark.slow
 def test_bench_measures_a_sweeps_throughput_on_one_worker_and_on_all_cores(capsys) -> None:
     assert cli(["bench", "--seconds", "0.02", "--repeats", "1", "--sweep-trials", "2"]) == 0
     report = json.loads(capsys.readouterr().out)

@@ -88,6 +88,7 @@ FREE_KINEMATICS = (
 )
 
 
+@pytest.mark.slow
 def test_no_false_events_on_free_stand_runs() -> None:
     trials = [
         StandTrial(v, c, 40)
@@ -106,6 +107,7 @@ def test_no_false_events_on_free_stand_runs() -> None:
     assert not wrong
 
 
+@pytest.mark.slow
 def test_gusts_are_gusts_and_never_collisions() -> None:
     # 40/40 since the free currents follow the sensed clearance (out of ground effect at
     # 8 V they sat near the strike shape's level and reset every confirmation)

@@ -83,6 +83,7 @@ def test_the_default_model_has_the_yaw_rate_move_the_wings_half_strokes_apart() 
     assert all(model.residual_rise[p] < model.free_rise[p] for p in PAIRS)
 
 
+@pytest.mark.slow
 def test_calibrate_flight_flies_a_sortie_and_fits(tmp_path: Path) -> None:
     assert sortie_world(0).name != sortie_world(1).name
     fit = calibrate_flight(tmp_path / "fit", flights=1, workers=1, progress=False)

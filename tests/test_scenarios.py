@@ -9,6 +9,7 @@ from flapnav.experiments.flight import FlightOptions, Status, fly
 from flapnav.world import load_world, surface_height_below
 
 
+@pytest.mark.slow
 def test_terrain_ramp_is_followed_and_mapped_within_a_centimetre(tmp_path):
     world = load_world("terrain")
     result = fly(world, tmp_path, FlightOptions(seed=0, sense=True))
@@ -27,6 +28,7 @@ def test_terrain_ramp_is_followed_and_mapped_within_a_centimetre(tmp_path):
     assert np.abs(errors).max() < 0.02
 
 
+@pytest.mark.slow
 def test_gust_scenario_senses_ground_and_raises_no_collision(tmp_path):
     result = fly(load_world("gust"), tmp_path, FlightOptions(seed=0, sense=True))
     assert result.status == Status.REACHED_GOAL
@@ -34,6 +36,7 @@ def test_gust_scenario_senses_ground_and_raises_no_collision(tmp_path):
     assert result.metrics["terrain_rmse_m"] < 0.01
 
 
+@pytest.mark.slow
 def test_wall_is_felt_and_gone_round(tmp_path):
     result = fly(load_world("wall"), tmp_path, FlightOptions(seed=0, sense=True))
     assert result.status == Status.REACHED_GOAL
@@ -49,6 +52,7 @@ def test_wall_is_felt_and_gone_round(tmp_path):
     assert np.all(xs < 0.02) and np.median(xs) > -0.03
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["corridor", "stairs"])
 def test_corridor_and_stairs_are_flown_without_touching_and_mapped(tmp_path, name):
     world = load_world(name)

@@ -30,6 +30,7 @@ def test_the_variant_files_are_what_their_generator_writes_and_they_load() -> No
         load_world(VARIANTS / name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["corridor-right", "corridor-narrow"])
 def test_corridor_variants_are_flown_without_touching(tmp_path, name) -> None:
     result = fly(load_world(VARIANTS / f"{name}.toml"), tmp_path, FlightOptions(seed=0, sense=True))
@@ -38,6 +39,7 @@ def test_corridor_variants_are_flown_without_touching(tmp_path, name) -> None:
     assert result.metrics["terrain_rmse_m"] < 0.005
 
 
+@pytest.mark.slow
 def test_an_offset_wall_is_felt_and_gone_round(tmp_path) -> None:
     world = load_world(VARIANTS / "wall-offset-left.toml")
     result = fly(world, tmp_path, FlightOptions(seed=0, sense=True))
