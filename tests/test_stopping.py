@@ -178,3 +178,36 @@ def test_every_option_of_every_command_says_what_it_is():
         if not action.help and not isinstance(action, argparse._SubParsersAction)
     ]
     assert undocumented == []
+
+
+def test_a_signal_mid_stand_run_keeps_the_finished_wingbeats(tmp_path, monkeypatch):
+    from flapnav.sim import rig
+
+    original, calls = rig.wing_voltages, {"n": 0}
+
+    def voltages(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 1000:  # half a second: 17 wingbeats at 34 Hz
+            os.kill(os.getpid(), signal.SIGTERM)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(rig, "wing_voltages", voltages)
+    out = tmp_path / "stand"
+    assert main(["stand", "--wingbeats", "40", "--out", str(out)]) == 143
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["wingbeats_run"] == 16
+    assert len((out / "stand.csv").read_text().splitlines()) == 1 + 16
+    assert (out / "stand_wingbeat.png").is_file()
+
+
+def test_a_stopped_calibration_says_so_in_its_folder(tmp_path, monkeypatch):
+    from flapnav.cli import calibrate
+
+    def stopped(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(1.0)  # the signal arrives here
+
+    monkeypatch.setattr(calibrate, "calibrate_ground", stopped)
+    out = tmp_path / "cal"
+    assert main(["calibrate", "ground", "--voltages", "10", "12", "--out", str(out)]) == 130
+    assert json.loads((out / "status.json").read_text())["status"] == "interrupted"

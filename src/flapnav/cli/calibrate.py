@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -18,8 +19,10 @@ from flapnav.experiments.calibration import (
 )
 from flapnav.experiments.inflight import calibrate_flight
 from flapnav.flight.inflight import PAIRS
+from flapnav.logs import write_json_atomic
 from flapnav.params import load_params
-from flapnav.rundir import check_output_dir
+from flapnav.recorded import read_recording
+from flapnav.rundir import check_output_dir, claim_output_dir
 
 
 # --- command line ----------------------------------------------------------------------------
@@ -41,13 +44,26 @@ def _two_voltages(voltages: Sequence[float] | None) -> None:
         )
 
 
+@contextlib.contextmanager
+def marked_if_stopped(out: Path, kind: str) -> Iterator[None]:
+    """A calibration is one piece: its folder is claimed before the work, and a stop request
+    leaves ``status.json`` saying ``interrupted`` there (running it again does it whole)."""
+    claim_output_dir(out, kind)
+    try:
+        yield
+    except KeyboardInterrupt:
+        write_json_atomic(out / "status.json", {"status": "interrupted", "kind": kind})
+        raise
+
+
 def _cmd_ground(args: argparse.Namespace) -> int:
     _two_voltages(args.voltages)
     params = load_params(args.params)
     check_output_dir(args.out, "ground calibration")
-    sweep = calibrate_ground(
-        args.out, args.workers, args.seed, voltages_v=args.voltages, params=params
-    )
+    with marked_if_stopped(args.out, "ground calibration"):
+        sweep = calibrate_ground(
+            args.out, args.workers, args.seed, voltages_v=args.voltages, params=params
+        )
     cal = sweep.calibration
     print(
         f"ground sweep: {len(sweep.points)} points in {sweep.wall_time_s:.1f} s; at 12 V the "
@@ -67,9 +83,10 @@ def _cmd_wall(args: argparse.Namespace) -> int:
     _two_voltages(args.voltages)
     params = load_params(args.params)
     check_output_dir(args.out, "wall calibration")
-    wall = calibrate_wall(
-        args.out, args.workers, args.seed, voltages_v=args.voltages, params=params
-    )
+    with marked_if_stopped(args.out, "wall calibration"):
+        wall = calibrate_wall(
+            args.out, args.workers, args.seed, voltages_v=args.voltages, params=params
+        )
     rises = [100.0 * (r[4] / r[3] - 1.0) for r in wall.rows]
     print(
         f"wall calibration: {len(wall.rows)} rows in {wall.wall_time_s:.1f} s; strikes raise "
@@ -113,9 +130,12 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
 
 def _cmd_flight(args: argparse.Namespace) -> int:
     check_output_dir(args.out, "flight calibration")
-    fit = calibrate_flight(
-        args.out, args.flights, logs=args.logs, workers=args.workers, base_seed=args.seed
-    )
+    for path in args.logs or ():
+        read_recording(path)  # every recording checked before the folder is made
+    with marked_if_stopped(args.out, "flight calibration"):
+        fit = calibrate_flight(
+            args.out, args.flights, logs=args.logs, workers=args.workers, base_seed=args.seed
+        )
     model = fit.model
     before = np.mean([model.free_rise[p] for p in PAIRS])
     after = np.mean([model.residual_rise[p] for p in PAIRS])

@@ -33,29 +33,38 @@ def write_stand(result: StandResult, out_dir: Path) -> list[Path]:
         "wall_side": config.wall_side,
         "wall_distance_m": config.wall_distance_m if config.wall_side else None,
         "wingbeats": config.wingbeats,
+        "wingbeats_run": len(result.rows),
         "settle_wingbeats": config.settle(),
+        "status": "interrupted" if result.interrupted else "complete",
     }
-    write_json_atomic(out_dir / "summary.json", summary)
     where = (
         "far from ground"
         if config.clearance_chords is None
         else f"{config.clearance_chords:g} c̄ over ground"
     )
     wall = f", wall {config.wall_side} at {config.wall_distance_m:g} m" if config.wall_side else ""
-    figure = plots.stand_wingbeat(
-        result.trace,
-        f"Stand: {config.voltage_v:g} V, {where}{wall} (last wingbeat)",
-        out_dir / "stand_wingbeat.png",
-    )
-    return [csv_path, out_dir / "summary.json", figure]
+    written = [csv_path]
+    if len(result.trace["t_s"]) > 1:  # a run stopped within its first wingbeat has none
+        written.append(
+            plots.stand_wingbeat(
+                result.trace,
+                f"Stand: {config.voltage_v:g} V, {where}{wall} (last wingbeat)",
+                out_dir / "stand_wingbeat.png",
+            )
+        )
+    write_json_atomic(out_dir / "summary.json", summary)  # last: its presence means complete
+    return [*written, out_dir / "summary.json"]
 
 
 def stand(
     config: StandConfig, out_dir: Path, params: RobotParams | None = None, seed: int = 0
 ) -> StandResult:
-    """Run the stand experiment and write its folder."""
+    """Run the stand experiment and write its folder. Stopped by a signal, the folder holds
+    the wingbeats finished until then (``status`` ``interrupted``) and the stop goes on."""
     result = run_stand(config, params, rng=np.random.default_rng(seed))
     write_stand(result, out_dir)
+    if result.interrupted:
+        raise KeyboardInterrupt("stand run stopped")
     return result
 
 

@@ -79,6 +79,7 @@ class StandResult:
     rows: np.ndarray
     summary: dict[str, float]
     trace: dict[str, np.ndarray] = field(default_factory=dict)
+    interrupted: bool = False  # stopped by a signal: the wingbeats finished until then
 
 
 def wall_box(side: str, distance_m: float, height_m: float) -> ExtraBox:
@@ -141,29 +142,38 @@ def run_stand(
         }
         index = plant.index
         qpos = plant.data.qpos
-        for k in range(ticks_total):
-            t = plant.t_s
-            vl, vr = wing_voltages(t, frequency, kinematics)
-            plant.aero.reset_accumulators()
-            frame = plant.step(MotorCommand(vl, vr))
-            lift, drag_l, drag_r, steps = plant.aero.accumulated()
-            columns["t_s"][k] = t
-            columns["lift_n"][k] = lift / steps
-            columns["drag_n"][k] = (drag_l + drag_r) / steps
-            columns["current_left_a"][k] = frame.current_left_a
-            columns["current_right_a"][k] = frame.current_right_a
-            columns["voltage_left_v"][k] = vl
-            columns["voltage_right_v"][k] = vr
-            columns["stroke_left_rad"][k] = qpos[index.stroke_qpos[0]]
-            columns["stroke_right_rad"][k] = qpos[index.stroke_qpos[1]]
-            columns["pitch_left_rad"][k] = qpos[index.pitch_qpos[0]]
-            columns["pitch_right_rad"][k] = qpos[index.pitch_qpos[1]]
+        done = 0
+        try:
+            for k in range(ticks_total):
+                t = plant.t_s
+                vl, vr = wing_voltages(t, frequency, kinematics)
+                plant.aero.reset_accumulators()
+                frame = plant.step(MotorCommand(vl, vr))
+                lift, drag_l, drag_r, steps = plant.aero.accumulated()
+                columns["t_s"][k] = t
+                columns["lift_n"][k] = lift / steps
+                columns["drag_n"][k] = (drag_l + drag_r) / steps
+                columns["current_left_a"][k] = frame.current_left_a
+                columns["current_right_a"][k] = frame.current_right_a
+                columns["voltage_left_v"][k] = vl
+                columns["voltage_right_v"][k] = vr
+                columns["stroke_left_rad"][k] = qpos[index.stroke_qpos[0]]
+                columns["stroke_right_rad"][k] = qpos[index.stroke_qpos[1]]
+                columns["pitch_left_rad"][k] = qpos[index.pitch_qpos[0]]
+                columns["pitch_right_rad"][k] = qpos[index.pitch_qpos[1]]
+                done = k + 1
+        except KeyboardInterrupt:  # a stop request: the finished wingbeats are kept
+            interrupted = True
+        else:
+            interrupted = False
+    columns = {name: values[:done] for name, values in columns.items()}
     # each tick covers [t, t + dt); a wingbeat is not a whole number of ticks, so each
     # tick counts toward a wingbeat by the fraction of it inside that wingbeat
     dt = plant.tick_dt_s
     start = columns["t_s"]
+    wingbeats = int(done * dt * frequency + 1e-9) if interrupted else config.wingbeats
     rows = []
-    for w in range(config.wingbeats):
+    for w in range(wingbeats):
         weight = np.clip(
             np.minimum(start + dt, (w + 1) / frequency) - np.maximum(start, w / frequency),
             0.0,
@@ -188,13 +198,16 @@ def run_stand(
                 0.5 * (sr.max() - sr.min()),
             )
         )
-    table = np.array(rows)
+    table = np.array(rows).reshape(-1, len(STAND_COLUMNS))
     settled = table[table[:, 0] >= config.settle()]
-    summary = {name: float(settled[:, i].mean()) for i, name in enumerate(STAND_COLUMNS)}
+    summary = {
+        name: float(settled[:, i].mean()) if len(settled) else None
+        for i, name in enumerate(STAND_COLUMNS)
+    }
     summary.pop("wingbeat")
     summary["wingbeats_averaged"] = float(len(settled))
     beat = np.floor(start * frequency + 1e-9).astype(int)
-    last = beat == config.wingbeats - 1
+    last = beat == wingbeats - 1
     trace = {name: values[last] for name, values in columns.items()}
     trace["phase"] = (trace["t_s"] * frequency) % 1.0
-    return StandResult(config, table, summary, trace)
+    return StandResult(config, table, summary, trace, interrupted)
