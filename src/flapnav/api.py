@@ -92,11 +92,8 @@ def stand(
     params: RobotParams | str | Path | None = None,
 ) -> StandResult:
     """``flapnav stand``: the force/torque stand; ``clearance_chords=None`` is ``--far``."""
-    from flapnav.argtypes import MAX_SEED
     from flapnav.config import ConfigError
     from flapnav.experiments.stand import stand as run_stand
-    from flapnav.params_check import check_params, check_stand_config
-    from flapnav.rundir import claim_output_dir
     from flapnav.sim.rig import StandConfig
 
     if wall_side is not None and wall_distance_m is None:
@@ -109,12 +106,7 @@ def stand(
         wall_distance_m=wall_distance_m or 0.0,
         frequency_hz=frequency_hz,
     )
-    robot = check_params(_params(params), "stand(params)")
-    check_stand_config(config, robot, "stand()")
-    if not (isinstance(seed, int) and 0 <= seed <= MAX_SEED):
-        raise ConfigError("stand()", "seed", f"must be an integer in [0, 2^63 - 1]: {seed!r}")
-    out = claim_output_dir(out_dir, "stand")
-    return run_stand(config, out, robot, seed=seed)
+    return run_stand(config, Path(out_dir), _params(params), seed=seed)
 
 
 def calibrate_ground(

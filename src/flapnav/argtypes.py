@@ -10,7 +10,8 @@ import argparse
 import math
 from collections.abc import Callable
 
-MAX_SEED = 2**63 - 1  # NumPy's SeedSequence takes any non-negative integer; 63 bits are plenty
+from flapnav.params_check import MAX_SEED
+
 MAX_SIM_S = 3600.0
 """Longest simulated flight: an hour is far beyond a 12 g robot's battery, and its log at
 2 kHz is already 7.2 million rows."""

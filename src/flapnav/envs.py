@@ -1,29 +1,10 @@
 """Gymnasium environments: the simulated robot flown directly by a learning policy.
 
-Registered on ``import flapnav`` as ``flapnav/Hover-v0`` (:class:`HoverEnv`: hold a point
-over the take-off spot) and ``flapnav/Corridor-v0`` (:class:`CorridorEnv`: follow the
-corridor's route at the cruise speed); both are :class:`FlapnavEnv`. docs/extending.md
-(A learning controller) describes them with examples.
-
-**Observation** (float32, 15 values, clipped to ``OBSERVATION_BOUND``): only what the flight
-software sees, through the project's :class:`~flapnav.flight.estimator.Estimator`:
-
-====== ====================================================================
-0-2    estimated position minus the target, world frame, m
-3-5    estimated velocity, world frame, m/s
-6-9    estimated attitude quaternion (w, x, y, z), body → world
-10-12  body rate, rad/s: gyro less its estimated bias, wingbeat-rejection filtered
-13-14  left / right sensed bus current averaged over the last wingbeat, A
-====== ====================================================================
-
-**Action** (4 values in [−1, 1], clipped): V_s, δV, V_b, σ scaled linearly onto the ranges
-of :mod:`flapnav.flight.waveform`, each held for one 2 ms control period.
-**Reward** (truth, for training only): alive − w_position·|p − p_target| − w_attitude·tilt −
-w_action_rate·|a − a_prev|² (:class:`RewardWeights`). **Termination**: the torso touches
-the world, the simulation diverges, the tilt exceeds 60° or the true position leaves the
-±0.5 m box around the target; **truncation**: ``time_limit_s``.
-Episodes start on the landing gear after the 0.5 s rest; every random draw comes from the
-environment's ``np_random``, so ``reset(seed=s)`` reproduces an episode exactly.
+``flapnav/Hover-v0`` (:class:`HoverEnv`) and ``flapnav/Corridor-v0`` (:class:`CorridorEnv`),
+both :class:`FlapnavEnv`, registered on ``import flapnav``. Observations come only from the
+robot's sensors through the project's estimator; the reward and the termination use the
+truth, for training only. docs/extending.md (A learning controller) gives the observation,
+action, reward and termination, with an example.
 """
 
 from __future__ import annotations

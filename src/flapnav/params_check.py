@@ -17,9 +17,17 @@ if TYPE_CHECKING:
     from flapnav.params import RobotParams
     from flapnav.sim.rig import StandConfig
 
+MAX_SEED = 2**63 - 1  # NumPy's SeedSequence takes any non-negative integer; 63 bits are plenty
 MIN_RING_SEGMENTS = 3  # a closed ring needs at least a triangle of capsules
 ADC_BITS_RANGE = (1, 24)  # 24 bits is the widest converter made
 MIN_STEPS_PER_CONSTRAINT = 2.0  # MuJoCo's soft constraints need a time constant ≥ 2 steps
+
+
+def check_seed(seed: object, where: str) -> int:
+    """``seed`` if it is a random seed (a whole number in [0, MAX_SEED]), else ConfigError."""
+    if isinstance(seed, bool) or not (isinstance(seed, int) and 0 <= seed <= MAX_SEED):
+        raise ConfigError(where, "seed", f"must be a whole number in [0, 2^63 - 1], not {seed!r}")
+    return seed
 
 
 def check_params(params: RobotParams, file: str = "parameters") -> RobotParams:

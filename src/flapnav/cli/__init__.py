@@ -74,8 +74,6 @@ def _add_params(parser: argparse.ArgumentParser) -> None:
 def _cmd_stand(args: argparse.Namespace) -> int:
     from flapnav.experiments.stand import stand, summary_text
     from flapnav.params import load_params
-    from flapnav.params_check import check_stand_config
-    from flapnav.rundir import claim_output_dir
     from flapnav.sim.rig import StandConfig
 
     params = load_params(args.params)
@@ -90,8 +88,6 @@ def _cmd_stand(args: argparse.Namespace) -> int:
         wall_distance_m=args.wall_distance_m or 0.0,
         frequency_hz=args.frequency_hz,
     )
-    check_stand_config(config, params, "command line")
-    claim_output_dir(args.out, "stand")
     result = stand(config, args.out, params, seed=args.seed)
     print(summary_text(result))
     print(f"wrote {args.out}/stand.csv, summary.json, stand_wingbeat.png")

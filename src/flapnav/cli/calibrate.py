@@ -22,7 +22,7 @@ from flapnav.flight.inflight import PAIRS
 from flapnav.logs import write_json_atomic
 from flapnav.params import load_params
 from flapnav.recorded import read_recording
-from flapnav.rundir import check_output_dir, claim_output_dir
+from flapnav.rundir import claim_output_dir
 
 
 # --- command line ----------------------------------------------------------------------------
@@ -59,7 +59,6 @@ def marked_if_stopped(out: Path, kind: str) -> Iterator[None]:
 def _cmd_ground(args: argparse.Namespace) -> int:
     _two_voltages(args.voltages)
     params = load_params(args.params)
-    check_output_dir(args.out, "ground calibration")
     with marked_if_stopped(args.out, "ground calibration"):
         sweep = calibrate_ground(
             args.out, args.workers, args.seed, voltages_v=args.voltages, params=params
@@ -82,7 +81,6 @@ def _cmd_ground(args: argparse.Namespace) -> int:
 def _cmd_wall(args: argparse.Namespace) -> int:
     _two_voltages(args.voltages)
     params = load_params(args.params)
-    check_output_dir(args.out, "wall calibration")
     with marked_if_stopped(args.out, "wall calibration"):
         wall = calibrate_wall(
             args.out, args.workers, args.seed, voltages_v=args.voltages, params=params
@@ -129,7 +127,6 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_flight(args: argparse.Namespace) -> int:
-    check_output_dir(args.out, "flight calibration")
     for path in args.logs or ():
         read_recording(path)  # every recording checked before the folder is made
     with marked_if_stopped(args.out, "flight calibration"):

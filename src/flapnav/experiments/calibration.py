@@ -1,29 +1,11 @@
 """The paper's calibration experiments on the simulated stand: ground effect and wall strikes.
 
-Each stand point mounts the robot (the torso welded, as on the force/torque sensor) at a
-clearance over the ground, optionally beside a wall, drives both wings with the pure cosine
-at a voltage amplitude, lets it settle, then records ``datasets`` consecutive datasets of
-``wingbeats_per_dataset`` wingbeats at the onboard 2 kHz. The currents are measured by the
-flight software's own :class:`~flapnav.flight.wingbeat.WingbeatTracker` (200 Hz low-pass,
-wingbeats from the drive waveform), so the calibration holds exactly the statistic the
-detectors will compare against; lift and wing drag are the stand's force readings (the
-simulator's aerodynamic forces, averaged over the same wingbeats). A point's value is the
-mean over its datasets; the scatter between datasets is kept too.
-
-:func:`calibrate_ground` sweeps clearance 15 → 1.5 c̄ (33 clearances, 0.1 c̄ apart in
-2-3.6 c̄) at 10-15 V (the paper's grid; ``voltages_v`` to change it), measures at 3.3 c̄
-the response of the half-stroke currents to a drive bias (−3 to 3 V in 0.5 V steps, which
-pitch control needs; :class:`~flapnav.flight.calibration.BiasResponse`), and writes
-``ground_sweep.csv``, ``ground_fit.json`` (the 3.3 c̄ linear fits, the lift peak and drag
-minimum per voltage), ``ground_calibration.json`` (what the flight software loads) and the
-two figures. :func:`calibrate_wall` runs the four single-wing strike scenarios (wall in
-front of / behind each wing) and the free stand at 3.3 c̄, 10-15 V, and writes
-``wall_calibration.csv`` (per voltage, wing and half-stroke: the half-stroke mean current
-free and under the strike that loads that half-stroke most), ``wall_bounds.json`` and the
-figure. Points run in parallel through :func:`~flapnav.experiments.executor.run_tasks`.
-
-The package's default calibrations (``flapnav/data``) were made with ``--voltages 8 9 10 11
-12 13 14 15``: hover needs only about 9-10 V, below the paper's range.
+Each stand point mounts the robot at a clearance (optionally beside a wall), drives both wings
+with the pure cosine, and measures its currents with the flight software's own wingbeat
+tracker, so a calibration holds exactly the statistic the detectors compare against.
+:func:`calibrate_ground` sweeps clearance and voltage (and the drive bias at 3.3 c̄);
+:func:`calibrate_wall` runs the four single-wing strike scenarios. docs/cli.md (``flapnav
+calibrate``) lists the grids and the files written.
 """
 
 from __future__ import annotations

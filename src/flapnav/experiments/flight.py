@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 import flapnav
-from flapnav.argtypes import MAX_SEED, MAX_SIM_S
+from flapnav.argtypes import MAX_SIM_S
 from flapnav.config import ConfigError
 from flapnav.experiments.figures import flight_figures, merged_map_figure
 from flapnav.experiments.mapping import merge_maps
@@ -35,7 +35,7 @@ from flapnav.flight.software import FLIGHT_COLUMNS, FlightSoftware
 from flapnav.frames import MotorCommand
 from flapnav.logs import LogWriter, write_json_atomic
 from flapnav.params import RobotParams, rest_stroke_plane_height_m
-from flapnav.params_check import check_params
+from flapnav.params_check import check_params, check_seed
 from flapnav.rundir import claim_output_dir
 from flapnav.sim.plant import ROW_COLUMNS, Plant
 from flapnav.sim.randomize import randomize
@@ -92,10 +92,7 @@ class FlightOptions:
     progress: bool = False  # a progress line on stderr (simulated seconds) while flying
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.seed, int) and 0 <= self.seed <= MAX_SEED):
-            raise ConfigError(
-                "FlightOptions", "seed", f"must be an integer in [0, 2^63 - 1], not {self.seed!r}"
-            )
+        check_seed(self.seed, "FlightOptions")
         for key in ("hover_s", "time_limit_s"):
             value = getattr(self, key)
             if value is not None and not (
@@ -184,12 +181,11 @@ def fly(
     plant = Plant(world, params, rng=rng)
     log = LogWriter(out_dir / "log.parquet", LOG_COLUMNS, checkpoint_rows=CHECKPOINT_ROWS)
     ticks = 0
-    bar = _FlightProgress(world.name, time_limit, plant.tick_dt_s, False)
+    bar = _FlightProgress(world.name, time_limit, plant.tick_dt_s, options.progress)
     try:
         command = MotorCommand(0.0, 0.0)
         max_ticks = math.ceil(time_limit / plant.tick_dt_s)
         plant_row, software_row = plant.row, software.row
-        bar = _FlightProgress(world.name, time_limit, plant.tick_dt_s, options.progress)
         for ticks in range(1, max_ticks + 1):
             if ticks % PROGRESS_TICKS == 0:
                 bar.update(ticks)

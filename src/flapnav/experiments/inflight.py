@@ -1,26 +1,11 @@
 """``flapnav calibrate flight``: the in-flight current model, fitted on free flights.
 
-The strike detector judges each wingbeat against free currents moved by the body's rotation
-and the drive (:mod:`flapnav.flight.inflight`). This fits that model. By default it flies
-``flights`` sorties (:func:`sortie_world`: a route flown forward, sideways and backward, the
-first leg over a ramp or steps) in still air, each sensing with its wings as in any flight
-but without the in-flight model (so that the fit does not depend on the model it replaces).
-Still air, because the model is to learn what the body's own turning does: with 1 m/s gusts
-in the sorties the fit also learnt each gust's pattern, and the detector then read the end
-of a gust as a strike (in 8-10 of the ten gust scenario flights, and at every gust's end in
-a 10-minute gusty hover), where the still-air fits (seeds 0 and 1) raised none. With
-``logs`` it reads recorded flights instead (CSV recordings of a real robot, or flight logs:
-no obstacle may be touched in them, and still air is best). Either way only the sensor
-columns are used: each recording is replayed through the flight software's perception with
-no in-flight correction (:func:`~flapnav.experiments.sense.replay`), and every wingbeat's
-features and rises are kept; the least-squares fit
-(:func:`~flapnav.flight.inflight.fit_flight_model`) leaves out the wingbeats that do not
-look free.
-
-Writes ``DIR/flight_model.json`` (the model: copy it over ``src/flapnav/data/
-flight_model.json`` to make it the default), ``DIR/flight_model.png`` (each half-stroke's
-rise before and after the model, and the measured against the predicted rise) and, when it
-flies, each sortie's run folder ``DIR/sortie-<k>/``.
+It flies still-air sorties (:func:`sortie_world`) sensing without the in-flight model, or
+reads recorded free flights, replays each through the perception
+(:func:`~flapnav.experiments.sense.replay`) and fits the model's coefficients
+(:func:`~flapnav.flight.inflight.fit_flight_model`) on the wingbeats that look free. Only
+sensor columns are read. docs/cli.md (``flapnav calibrate flight``) gives the files written
+and why the sorties fly in still air.
 """
 
 from __future__ import annotations

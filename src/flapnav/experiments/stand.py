@@ -11,6 +11,8 @@ import numpy as np
 from flapnav import plots
 from flapnav.logs import write_json_atomic
 from flapnav.params import RobotParams
+from flapnav.params_check import check_params, check_seed, check_stand_config
+from flapnav.rundir import claim_output_dir
 from flapnav.sim.rig import STAND_COLUMNS, StandConfig, StandResult, run_stand
 
 
@@ -59,8 +61,13 @@ def write_stand(result: StandResult, out_dir: Path) -> list[Path]:
 def stand(
     config: StandConfig, out_dir: Path, params: RobotParams | None = None, seed: int = 0
 ) -> StandResult:
-    """Run the stand experiment and write its folder. Stopped by a signal, the folder holds
-    the wingbeats finished until then (``status`` ``interrupted``) and the stop goes on."""
+    """Run the stand experiment and write its folder (inputs checked first). Stopped by a
+    signal, the folder holds the wingbeats finished until then (``status`` ``interrupted``)
+    and the stop goes on."""
+    params = check_params(params or RobotParams(), "stand(params)")
+    check_stand_config(config, params, "stand")
+    check_seed(seed, "stand")
+    out_dir = claim_output_dir(out_dir, "stand")
     result = run_stand(config, params, rng=np.random.default_rng(seed))
     write_stand(result, out_dir)
     if result.interrupted:

@@ -1,32 +1,10 @@
 """``flapnav strikes``: the free-flight strike battery.
 
-The stand battery holds the body still; in flight the body recoils from a touch and the
-controller reacts, which is where the direction of a strike is hard to read (see
-:mod:`flapnav.flight.collision`). This battery flies the robot, with wing-loading sensing
-and nothing else to feel with, into a wall from each of the six directions:
-
-- ``front`` / ``back``: a 0.30 m wide wall across the route, flown forward (+x) or
-  backward (−x; the robot keeps its heading, so a route toward −x is flown backward);
-- ``front-left`` ... ``back-right``: the same wall moved sideways so that its edge lies on
-  the route's centre line: only the wing on that side reaches it.
-
-Each flight meets its wall in its own way (:func:`draw_approach`, from the flight's seed):
-the route starts 0.13-0.17 m before the wall's face, runs within 5 mm either side of the
-centre line and is flown at 0.08-0.12 m/s, so the touch comes at any phase of the wingbeat,
-with a wing reaching a little more or less past the edge, and harder or softer (with one
-geometry for all, the flights of a direction repeat one touch). The route ends beyond the
-wall; each flight lasts ``time_limit_s`` (the take-off, the in-flight reference and about
-five seconds at the wall). A flight is scored from its log's truth (scoring only): the
-first touch's wing(s) (both when the other wing touches within ``BOTH_WINGS_S``) and sweep
-(the touching wing's stroke angle: positive ahead); the robot's answer is its first
-obstacle in ``map.json`` (what the flight software believed: the direction resolved by the
-travel and the touch the gyro saw, :func:`~flapnav.flight.navigation.resolve_direction`),
-and the perception's raw direction (its first collision event) is kept beside it.
-
-Writes ``DIR/strike_battery.csv`` (one row per flight), ``DIR/summary.json`` (rates overall
-and per direction), ``DIR/strike_battery.png`` (what was sensed against what was struck) and
-each flight's run folder ``DIR/<direction>-<k>/`` (flight k's seed is the k-th of the base
-seed's children, :func:`~flapnav.experiments.executor.task_seeds`, as in a sweep).
+The robot flies into a wall from each of the six directions (``front``/``back``: a wall across
+the route; the four sides: the wall's edge on the route, so only one wing reaches it), each
+flight approaching its own way (:func:`draw_approach`). A flight is scored from its log's truth
+(the first touch's wing(s) and sweep) against the first obstacle in its ``map.json``.
+docs/cli.md (``flapnav strikes``) gives the geometry, the scoring and the files written.
 """
 
 from __future__ import annotations

@@ -1,35 +1,11 @@
 """``flapnav sweep``: Monte Carlo flights of one world with domain randomisation.
 
-Each trial is one :func:`~flapnav.experiments.flight.fly` with
-``FlightOptions(randomize=True)``: the robot's masses and inertias, stroke springs, motor
-resistance and stroke mid-point are drawn from the ranges documented in
-:mod:`flapnav.sim.randomize` (the flight software keeps its nominal model), and the sensor
-noise and IMU biases from the same per-trial generator. Trial ``k``'s seed is the ``k``-th
-child of ``SeedSequence(base_seed)`` (:func:`~flapnav.experiments.executor.task_seeds`), so
-it depends on neither the number of trials, nor the workers, nor the backend.
-
-Layout of ``out_dir``::
-
-    sweep.json          the sweep's configuration (checked when a sweep is resumed)
-    summary.json        success rate, counts by status, distributions, per-trial table
-    sweep_status.png    trials per status
-    sweep_metrics.png   histograms of terrain RMSE, obstacle error and flight time
-    trial-0000/ ...     each trial's run folder (shared/spec/run-output.md)
-
-Resume: a trial whose folder already holds a complete ``metrics.json`` (readable, with its
-status, of the expected seed, not ``"interrupted"``) is not run again; a trial that failed
-(``error.json``) or never finished is. Failures: a trial whose flight raises, or whose
-worker process dies, gets ``status: "error"`` with the reason in its ``error.json`` and in
-the summary; the other trials go on.
-
-Backends: ``"local"`` (default) runs the trials on a process pool through
-:func:`~flapnav.experiments.executor.run_tasks`; with ``workers=1`` they run in this process
-(the executor's debugging mode: a trial that kills the process then ends the sweep, and a
-resumed sweep picks up from there). ``"ray"`` submits the same trials as Ray tasks to the
-cluster of the usual Ray settings (``RAY_ADDRESS``, or an already initialised Ray), or to a
-local one that ``ray.init()`` starts; it needs the optional extra ``flapnav[ray]``. On a
-multi-node cluster ``out_dir`` must be a file system that every node shares, since the
-workers write the run folders.
+Each trial is one :func:`~flapnav.experiments.flight.fly` of a randomised robot
+(:mod:`flapnav.sim.randomize`) in ``DIR/trial-NNNN/``, its seed the trial's child of the base
+seed (independent of workers and backend). Trials run on the executor's process pool or as Ray
+tasks; a trial that raises or kills its worker is recorded as ``error``; a stop request ends the
+sweep with the unfinished trials ``interrupted`` or ``not_run``, and running it again redoes
+exactly those. docs/cli.md (``flapnav sweep``) gives the folder's layout and the options.
 """
 
 from __future__ import annotations

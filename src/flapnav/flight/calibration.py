@@ -87,7 +87,6 @@ def interpolate_voltage(voltages_v: Sequence[float], values, voltage_v: float):
     return sum(w * np.asarray(values[i], dtype=float) for i, w in pairs)
 
 
-# --- validation helpers ----------------------------------------------------------------------
 # --- the files' shapes, checked by flapnav.config.build_dataclass ----------------------------
 @dataclass(frozen=True)
 class WingHalvesDoc:
