@@ -247,6 +247,27 @@ def sign_constraint(name: str) -> str | None:
     return None
 
 
+def _fields_of(
+    cls: type, table: Any, file: str, prefix: str, *, required: bool, extra_keys: bool = False
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The table checked against the dataclass ``cls``'s init fields (unknown keys dropped
+    with ``extra_keys``, else refused; fields without a default demanded if ``required``),
+    and the fields' type hints."""
+    table = check_table(table, file, prefix or WHOLE_FILE)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    demanded = [
+        name
+        for name, f in fields.items()
+        if required
+        and f.default is dataclasses.MISSING
+        and f.default_factory is dataclasses.MISSING
+    ]
+    if extra_keys:
+        table = {k: v for k, v in table.items() if k in fields}
+    check_keys(table, fields, demanded, file, prefix)
+    return table, typing.get_type_hints(cls)
+
+
 def build_dataclass(
     cls: type[T], table: Any, file: str, prefix: str = "", *, extra_keys: bool = False
 ) -> T:
@@ -256,17 +277,7 @@ def build_dataclass(
     against its annotation (:func:`check_value`). Unknown keys, at any depth, are errors
     unless ``extra_keys`` (documents that also carry derived values for their readers).
     """
-    table = check_table(table, file, prefix or WHOLE_FILE)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    required = [
-        name
-        for name, f in fields.items()
-        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
-    ]
-    if extra_keys:
-        table = {k: v for k, v in table.items() if k in fields}
-    check_keys(table, fields, required, file, prefix)
-    hints = typing.get_type_hints(cls)
+    table, hints = _fields_of(cls, table, file, prefix, required=True, extra_keys=extra_keys)
     values = {
         name: check_value(value, hints[name], file, join_key(prefix, name), extra_keys=extra_keys)
         for name, value in table.items()
@@ -283,7 +294,11 @@ def check_increasing(values: tuple[float, ...], file: str, key: str, least: int 
 
 
 def check_grid(
-    rows: tuple[tuple[float, ...], ...], shape: tuple[int, int], what: str, file: str, key: str
+    rows: tuple[tuple[float, ...], ...],
+    shape: tuple[int, int],
+    what: tuple[str, str],
+    file: str,
+    key: str,
 ) -> None:
     """ConfigError unless ``rows`` is a ``shape[0]`` × ``shape[1]`` grid (``what`` names the
     rows and the columns, e.g. ``("voltage", "clearance")``)."""
@@ -310,10 +325,7 @@ def override_dataclass(instance: T, table: Mapping[str, Any], file: str, prefix:
     """
     if not dataclasses.is_dataclass(instance) or isinstance(instance, type):
         raise TypeError(f"override_dataclass: {instance!r} is not a dataclass instance")
-    table = check_table(table, file, prefix or WHOLE_FILE)
-    fields = {f.name: f for f in dataclasses.fields(instance) if f.init}
-    check_keys(table, fields, (), file, prefix)
-    hints = typing.get_type_hints(type(instance))
+    table, hints = _fields_of(type(instance), table, file, prefix, required=False)
     changes: dict[str, Any] = {}
     for name, value in table.items():
         key = join_key(prefix, name)
