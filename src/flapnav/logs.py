@@ -22,7 +22,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-__all__ = ["LogWriter", "read_log", "read_log_table", "write_json_atomic"]
+__all__ = ["LogWriter", "read_json_if_any", "read_log", "read_log_table", "write_json_atomic"]
 
 _MAX_BLOCK_ROWS = 16384
 """Rows per preallocated in-memory block (at most; fewer when checkpoints are more frequent)."""
@@ -307,3 +307,12 @@ def write_json_atomic(path: str | os.PathLike[str], obj: Any) -> None:
     """
     text = json.dumps(_jsonable(obj), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
     _replace_atomically(Path(path), lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def read_json_if_any(path: str | os.PathLike[str]) -> Any:
+    """The JSON in ``path``, or None if it is missing or unreadable (a run not yet written,
+    or cut off while writing: what resume and scoring must tell from a complete one)."""
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None

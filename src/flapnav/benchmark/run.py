@@ -50,7 +50,7 @@ from flapnav.experiments.sweep import (
     run_ray,
     run_trial,
 )
-from flapnav.logs import write_json_atomic
+from flapnav.logs import read_json_if_any, write_json_atomic
 from flapnav.rundir import check_output_dir, claim_output_dir
 from flapnav.world import World, load_world
 
@@ -292,7 +292,5 @@ def rescore(out_dir: str | Path) -> dict[str, Any]:
 
 
 def _read_status(run_dir: Path) -> str:
-    try:
-        return str(json.loads((run_dir / "metrics.json").read_text(encoding="utf-8"))["status"])
-    except (OSError, ValueError, KeyError):
-        return "not_run"
+    metrics = read_json_if_any(run_dir / "metrics.json")
+    return str(metrics.get("status", "not_run")) if isinstance(metrics, dict) else "not_run"

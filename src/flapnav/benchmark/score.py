@@ -20,7 +20,6 @@ flight's own ``metrics.json`` scoring. Its definitions (``docs/benchmark.md``):
 from __future__ import annotations
 
 import enum
-import json
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -30,6 +29,7 @@ import numpy as np
 import pyarrow.parquet as pq
 from scipy.spatial import cKDTree
 
+from flapnav.logs import read_json_if_any
 from flapnav.params import RobotParams
 from flapnav.world import Box, World, load_world
 
@@ -251,19 +251,12 @@ def read_truth(log_path: Path) -> dict[str, np.ndarray]:
     return {name: table.column(name).to_numpy() for name in TRUTH_COLUMNS}
 
 
-def _read_json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-
-
 def score_flight(run_dir: Path, world: World | None = None) -> FlightScore:
     """Score the flight in ``run_dir`` (its world: ``world``, else the folder's world.toml)."""
     world = world or load_world(run_dir / "world.toml")
-    metrics = _read_json(run_dir / "metrics.json")
+    metrics = read_json_if_any(run_dir / "metrics.json")
     reported = metrics.get("status") if isinstance(metrics, dict) else None
-    flight_map = _read_json(run_dir / "map.json") or {}
+    flight_map = read_json_if_any(run_dir / "map.json") or {}
     obstacles = flight_map.get("obstacles") or []
     has_boxes = bool(world.boxes)
     try:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
-import json
 import math
 import multiprocessing
 import os
@@ -33,7 +32,7 @@ import flapnav
 from flapnav.config import ConfigError
 from flapnav.experiments.executor import Task, TaskError, run_tasks, task_seeds
 from flapnav.experiments.flight import FlightOptions, Status, fly
-from flapnav.logs import write_json_atomic
+from flapnav.logs import read_json_if_any, write_json_atomic
 from flapnav.params import RobotParams
 from flapnav.rundir import check_output_dir, claim_output_dir
 from flapnav.stopping import StopSignals
@@ -169,17 +168,10 @@ def guarded_trial(trial_fn: TrialFn, spec: TrialSpec) -> dict[str, Any]:
         started.unlink(missing_ok=True)
 
 
-def _read_json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-
-
 def complete_metrics(run_dir: Path, seed: int | None = None) -> dict[str, Any] | None:
     """The trial's metrics if ``run_dir`` holds a complete ``metrics.json`` (a JSON object
     with a status that is not "interrupted", and of ``seed`` when given), else None."""
-    metrics = _read_json(run_dir / "metrics.json")
+    metrics = read_json_if_any(run_dir / "metrics.json")
     if not isinstance(metrics, dict) or not isinstance(metrics.get("status"), str):
         return None
     if metrics["status"] in INCOMPLETE_STATUSES:
@@ -194,7 +186,7 @@ def outcome_on_disk(spec: TrialSpec) -> dict[str, Any] | None:
     metrics = complete_metrics(spec.run_dir, spec.seed)
     if metrics is not None:
         return {"status": metrics["status"], "metrics": metrics}
-    record = _read_json(spec.run_dir / ERROR_FILE)
+    record = read_json_if_any(spec.run_dir / ERROR_FILE)
     if isinstance(record, dict) and record.get("status") == ERROR_STATUS:
         return record
     return None
@@ -462,7 +454,7 @@ def _config(
 
 def _check_config(out_dir: Path, config: dict[str, Any]) -> None:
     path = out_dir / CONFIG_FILE
-    previous = _read_json(path)
+    previous = read_json_if_any(path)
     if previous is None:
         return
     for key, value in config.items():
@@ -573,7 +565,7 @@ def sweep(
         results = {s.index: o for s in todo if (o := outcome_on_disk(s)) is not None}
         for spec in todo:
             if spec.index not in results:
-                interrupted = _read_json(spec.run_dir / "metrics.json")
+                interrupted = read_json_if_any(spec.run_dir / "metrics.json")
                 status = "interrupted" if isinstance(interrupted, dict) else NOT_RUN_STATUS
                 results[spec.index] = {"status": status, "metrics": interrupted}
     outcomes = []
