@@ -10,6 +10,7 @@ import argparse
 import math
 from collections.abc import Callable
 
+from flapnav.params import MotorParams
 from flapnav.params_check import MAX_SEED
 
 MAX_SIM_S = 3600.0
@@ -63,3 +64,6 @@ def seed(text: str) -> int:
 
 duration_s = in_range(float, 0.0, MAX_SIM_S, "s")
 """An argparse type: a simulated duration in (0, MAX_SIM_S] seconds."""
+
+drive_voltage_v = in_range(float, 0.0, MotorParams().driver_limit_v, "V (the driver's limit)")
+"""An argparse type: a drive amplitude within the motor driver's limit, V."""

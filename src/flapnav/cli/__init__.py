@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import flapnav
-from flapnav.argtypes import duration_s, in_range, seed
+from flapnav.argtypes import drive_voltage_v, duration_s, in_range, seed
 from flapnav.benchmark.cli import add_benchmark_parsers
 from flapnav.cli.calibrate import add_calibrate_parser
 from flapnav.cli.perceive import add_sense_parser, add_strikes_parser
@@ -180,10 +180,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"flapnav {flapnav.__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    from flapnav.params import MotorParams
     from flapnav.sim.rig import WALL_SIDES
 
-    drive_limit_v = MotorParams().driver_limit_v
     p = sub.add_parser("stand", help="the robot on the force/torque test stand")
     p.add_argument(
         "--clearance-chords",
@@ -194,7 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--far", action="store_true", help="no ground at all (far field)")
     p.add_argument(
         "--voltage",
-        type=in_range(float, 0.0, drive_limit_v, "V (the driver's limit)"),
+        type=drive_voltage_v,
         default=12.0,
         help="drive amplitude, V",
     )

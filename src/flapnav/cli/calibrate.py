@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from flapnav.argtypes import positive, seed
+from flapnav.argtypes import drive_voltage_v, positive, seed
 from flapnav.config import ConfigError
 from flapnav.experiments.calibration import (
     CALIBRATION_VOLTAGES_V,
@@ -23,17 +22,6 @@ from flapnav.logs import write_json_atomic
 from flapnav.params import load_params
 from flapnav.recorded import read_recording
 from flapnav.rundir import claim_output_dir
-
-
-# --- command line ----------------------------------------------------------------------------
-def _voltage(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and 0.0 < value <= 18.0):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a drive amplitude in (0, 18] V")
-    return value
 
 
 def _two_voltages(voltages: Sequence[float] | None) -> None:
@@ -114,7 +102,7 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
         q.add_argument("--seed", type=seed, default=0, help="base random seed (default 0)")
         q.add_argument(
             "--voltages",
-            type=_voltage,
+            type=drive_voltage_v,
             nargs="+",
             default=list(CALIBRATION_VOLTAGES_V),
             help="drive amplitudes, V (default: the paper's 10-15 V in 1 V steps)",
