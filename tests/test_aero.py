@@ -9,10 +9,12 @@ What they prove:
   flow along the chord (α = 0) and grows with the square of the speed; the wing drag is the
   force against the motion of the centre of pressure; the rotational damping moment opposes
   the pitch rate, quadratically.
-- Ground effect scales the force's component along the thrust axis by k_lift and the rest
-  by k_drag; ``ground_effect_factors`` has its lift peak at 3.3 c̄, its drag trough at 2.3 c̄,
-  is exactly neutral from ``fade_end_chords`` on, for an infinite clearance and when
-  disabled, and follows its parameters.
+- Ground effect scales the force's component along the surface normal by k_normal and the
+  rest by k_tangent (over a 20° ramp as over flat ground), and each wing's force by its
+  factor; ``ground_effect_factors`` (the shipped fit) has its normal factor's peak at
+  3.3 ± 0.1 c̄ (+7.3 %), its tangential minimum at 2.3 c̄ (−25 %), is exactly neutral from
+  ``fade_end_chords`` on, for an infinite clearance and when disabled, and is the fit of the
+  shipped target table (``flapnav calibrate ground-effect`` regenerates the shipped JSON).
 - Through the plant, switching the aerodynamics off removes lift and wing drag on the stand.
 """
 
@@ -26,6 +28,7 @@ import pytest
 
 from flapnav.params import GroundEffectParams, RobotParams, Terms
 from flapnav.sim.aero import F_OUT_STRIDE, ground_effect_factors, pack_params, wing_force
+from flapnav.sim.ground_fit import factor_of, fit_ground_effect, read_targets
 from flapnav.sim.rig import StandConfig
 
 PARAMS = RobotParams()
@@ -67,8 +70,10 @@ def call_wing_force(
     pitch_rad: float = 0.0,
     omega_rad_s=(0.0, 0.0, 0.0),
     v_hinge_m_s=(0.0, 0.0, 0.0),
-    k_lift: float = 1.0,
-    k_drag: float = 1.0,
+    k_normal: float = 1.0,
+    k_tangent: float = 1.0,
+    ground_normal=(0.0, 0.0, 1.0),
+    scale: float = 1.0,
     params: RobotParams = PARAMS,
 ) -> tuple[np.ndarray, float]:
     """``wing_force`` for the left wing hinged at the origin: (out[10], damping N·m)."""
@@ -82,8 +87,10 @@ def call_wing_force(
         np.asarray(omega_rad_s, dtype=float),
         np.asarray(v_hinge_m_s, dtype=float),
         THRUST_AXIS,
-        k_lift,
-        k_drag,
+        np.asarray(ground_normal, dtype=float),
+        k_normal,
+        k_tangent,
+        scale,
         pack_params(params),
         out,
     )
@@ -156,18 +163,33 @@ def test_flow_along_the_chord_gives_no_force() -> None:
     np.testing.assert_allclose(out[0:3], 0.0, atol=1e-15)
 
 
-def test_ground_effect_scales_lift_and_drag_components_separately() -> None:
+@pytest.mark.parametrize("ramp_deg", [0.0, 20.0])
+def test_ground_effect_scales_the_components_along_and_across_the_surface_normal(
+    ramp_deg: float,
+) -> None:
     pitch = math.radians(30.0)
     flow = (3.0, 0.0, 0.0)
+    ramp = math.radians(ramp_deg)
+    normal = np.array([-math.sin(ramp), 0.0, math.cos(ramp)])
     plain, _ = call_wing_force(pitch_rad=pitch, v_hinge_m_s=flow)
-    scaled, _ = call_wing_force(pitch_rad=pitch, v_hinge_m_s=flow, k_lift=1.2, k_drag=0.8)
-    lift_plain = plain[0:3] @ THRUST_AXIS
-    np.testing.assert_allclose(scaled[0:3] @ THRUST_AXIS, 1.2 * lift_plain, rtol=1e-12)
-    in_plane_plain = plain[0:3] - lift_plain * THRUST_AXIS
-    in_plane_scaled = scaled[0:3] - (scaled[0:3] @ THRUST_AXIS) * THRUST_AXIS
-    np.testing.assert_allclose(in_plane_scaled, 0.8 * in_plane_plain, rtol=1e-12, atol=1e-15)
-    assert scaled[6] == pytest.approx(1.2 * plain[6], rel=1e-12)
+    scaled, _ = call_wing_force(
+        pitch_rad=pitch, v_hinge_m_s=flow, k_normal=1.2, k_tangent=0.8, ground_normal=normal
+    )
+    along_plain = plain[0:3] @ normal
+    np.testing.assert_allclose(scaled[0:3] @ normal, 1.2 * along_plain, rtol=1e-12)
+    across_plain = plain[0:3] - along_plain * normal
+    across_scaled = scaled[0:3] - (scaled[0:3] @ normal) * normal
+    np.testing.assert_allclose(across_scaled, 0.8 * across_plain, rtol=1e-12, atol=1e-15)
+    assert scaled[6] == pytest.approx(scaled[0:3] @ THRUST_AXIS, rel=1e-12)  # lift: body axis
     assert scaled[7] < plain[7]
+
+
+def test_wing_force_scale_multiplies_the_whole_force() -> None:
+    flow = (3.0, 0.0, 0.0)
+    plain, _ = call_wing_force(pitch_rad=0.5, v_hinge_m_s=flow)
+    scaled, _ = call_wing_force(pitch_rad=0.5, v_hinge_m_s=flow, scale=1.03)
+    np.testing.assert_allclose(scaled[0:3], 1.03 * plain[0:3], rtol=1e-12)
+    np.testing.assert_allclose(scaled[3:6], plain[3:6], rtol=1e-12)
 
 
 def test_rotational_damping_opposes_the_pitch_rate_quadratically() -> None:
@@ -189,26 +211,45 @@ def factors_over(clearances_chords: np.ndarray, context: np.ndarray = CONTEXT) -
     return np.array([ground_effect_factors(h * CHORD_M, context) for h in clearances_chords])
 
 
-def test_lift_factor_peaks_at_3_3_chords_drag_factor_bottoms_at_2_3() -> None:
+def test_normal_factor_peaks_at_3_3_chords_tangential_factor_bottoms_at_2_3() -> None:
     clearances = np.arange(0.5, 7.0, 0.01)
     factors = factors_over(clearances)
-    lift, drag = factors[:, 0], factors[:, 1]
-    # the factor alone peaks above 3.3 c̄ (the reduction regime below it pulls the peak up);
-    # the larger stroke there (less drag) brings the measured lift peak back to 3.3 c̄
-    # (tests/test_stand.py)
-    assert 3.3 <= clearances[np.argmax(lift)] <= 4.0
-    assert clearances[np.argmin(drag)] == pytest.approx(2.3, abs=0.011)
-    assert 1.0 < lift.max() <= 1.0 + GE.lift_gain
-    assert drag.min() == pytest.approx(1.0 - GE.drag_reduction, rel=1e-3)
-    # reduction regime: below the peak, the lift factor falls well under 1 at the drag trough,
-    # taking back the lift of the larger stroke there
-    assert lift[np.argmin(np.abs(clearances - GE.lift_reduction_center_chords))] < 0.8
-    # drag only ever falls near the ground
-    assert (drag <= 1.0).all() and (drag > 0.0).all()
+    normal, tangential = factors[:, 0], factors[:, 1]
+    assert clearances[np.argmax(normal)] == pytest.approx(3.3, abs=0.1)
+    assert normal.max() == pytest.approx(1.073, abs=0.005)  # lit: +5-10 % near 3.3 c̄
+    assert clearances[np.argmin(tangential)] == pytest.approx(2.3, abs=0.05)
+    assert tangential.min() == pytest.approx(0.75, abs=0.005)
+    # reduction regime below the peak: back to about far field at the drag minimum
+    assert normal[np.argmin(np.abs(clearances - 2.3))] == pytest.approx(0.97, abs=0.01)
+    # in the stand's range the in-plane force falls near the ground (the fit rings by < 0.5 %)
+    inside = clearances >= 1.5
+    assert (tangential[inside] <= 1.005).all()
+
+
+def test_the_shipped_factors_are_the_fit_of_the_shipped_targets() -> None:
+    from importlib import resources
+
+    data = resources.files("flapnav").joinpath("data")
+    table = data.joinpath("ground_effect_targets.csv")
+    fit = fit_ground_effect(str(table), "test")
+    np.testing.assert_allclose(GE.normal_weights, fit["normal_weights"], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(
+        GE.tangential_weights, fit["tangential_weights"], rtol=1e-9, atol=1e-12
+    )
+    targets = read_targets(str(table))
+    assert "Tu et al. ICRA 2019" in targets.source
+    for weights, wanted in (
+        (fit["normal_weights"], targets.normal_factor),
+        (fit["tangential_weights"], targets.tangential_factor),
+    ):
+        np.testing.assert_allclose(factor_of(weights, targets.clearance_chords), wanted, atol=5e-3)
+    kernel = factors_over(targets.clearance_chords)
+    np.testing.assert_allclose(kernel[:, 0], factor_of(fit["normal_weights"],
+                               targets.clearance_chords), rtol=1e-12)  # fmt: skip
 
 
 def test_factors_are_neutral_far_from_ground() -> None:
-    for h in (GE.fade_end_chords, GE.fade_end_chords + 1e-6, 6.0, 20.0, 1e6):
+    for h in (GE.fade_end_chords, GE.fade_end_chords + 1e-6, 7.0, 20.0, 1e6):
         assert ground_effect_factors(h * CHORD_M, CONTEXT) == (1.0, 1.0)
     assert ground_effect_factors(math.inf, CONTEXT) == (1.0, 1.0)
 
@@ -229,14 +270,17 @@ def test_disabled_ground_effect_is_neutral_everywhere() -> None:
 
 
 def test_factors_follow_their_parameters() -> None:
-    moved = GroundEffectParams(
-        lift_peak_chords=2.8, drag_trough_chords=1.9, lift_gain=0.1, lift_reduction=0.0
+    count = len(GE.normal_weights)
+    weights = [0.0] * count
+    weights[4] = 0.1  # one bump at 1.0 + 4 × 0.5 = 3.0 c̄
+    moved = dataclasses.replace(
+        GE, normal_weights=tuple(weights), tangential_weights=tuple(-w for w in weights)
     )
     context = pack_params(RobotParams(ground_effect=moved))
     clearances = np.arange(0.5, 7.0, 0.01)
     factors = factors_over(clearances, context)
-    assert clearances[np.argmax(factors[:, 0])] == pytest.approx(2.8, abs=0.011)
-    assert clearances[np.argmin(factors[:, 1])] == pytest.approx(1.9, abs=0.011)
+    assert clearances[np.argmax(factors[:, 0])] == pytest.approx(3.0, abs=0.011)
+    assert clearances[np.argmin(factors[:, 1])] == pytest.approx(3.0, abs=0.011)
     assert factors[:, 0].max() == pytest.approx(1.1, rel=1e-3)
 
 

@@ -23,10 +23,10 @@ def test_import_flapnav_stays_light() -> None:
 
 def test_api_functions_run_and_return_typed_results(tmp_path: Path) -> None:
     flight = flapnav.fly(
-        "hover", tmp_path / "fly", hover_s=1.0, time_limit_s=1.0, sense=False, figures=False
+        "hover", tmp_path / "fly", hover_s=1.0, time_limit_s=2.0, sense=False, figures=False
     )
     assert isinstance(flight, FlightResult)
-    assert flight.metrics["status"] == "no_takeoff"  # a second is too short to lift off
+    assert flight.metrics["status"] == "time_limit"
     stand = flapnav.stand(tmp_path / "stand", wingbeats=6)
     assert isinstance(stand, StandResult)
     assert (tmp_path / "stand" / "summary.json").exists()

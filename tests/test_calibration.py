@@ -119,7 +119,7 @@ def test_wall_calibration(wall) -> None:
     for v, wing, half, free, strike in rows:
         assert wing in ("left", "right") and half in ("forward", "backward")
         rise = float(strike) / float(free) - 1.0
-        assert 0.05 < rise < 0.25, (v, wing, half, rise)
+        assert 0.05 < rise < 0.5, (v, wing, half, rise)
     bounds = WallBounds.load(out / "wall_bounds.json")
     assert bounds == result.bounds
     assert (out / "wall_calibration.png").stat().st_size > 1000

@@ -6,17 +6,20 @@ What they prove:
   flagged, while a runaway torso, a state MuJoCo finds unstable and absurd motor parameters
   all set ``Plant.diverged``.
 - Sensors: the sensed currents are ADC codes (whole LSBs of ``CurrentSenseParams.lsb_a``
-  about mid-scale) of the bus current plus the driver's quiescent current; IMU samples come
+  about mid-scale) of the winding current as the shunt sees it in the PWM on-time, sgn(V)·i,
+  plus the logic supply on the left shunt (or, as the documented option, the bus current
+  duty·i); the winding warms, and its resistance with it, and a battery bus sags; IMU samples come
   on every 2nd tick (1 kHz), motion capture on every 10th (200 Hz) 30 ms (60 ticks) after
   the pose it reports, with 1e-4 m noise, and never inside a ``[[mocap_dropout]]`` window;
   at rest on the floor the accelerometer reads +9.81 m/s² along body z.
-- Determinism: without sensor noise the seed is irrelevant; with noise the same seed
-  reproduces a run exactly and different seeds differ.
+- Determinism: without sensor noise and disturbances the seed is irrelevant; with them the
+  same seed reproduces a run exactly and different seeds differ.
 - Two plants alive in one process keep their aerodynamics apart (stepped alternately they
   give the rows each gives alone) and the process-wide callback goes away with the last one.
-- The clearance rays measure straight down (world −z) from each wing's ray origin (hinge +
-  r_cp along the span) to the world surface below: over a 20° ramp, a 3 cm step, a tilted
-  body; nothing below (or farther than ``max_ray_m``) reads inf.
+- The clearance rays look straight down (world −z) from each wing's ray origin (hinge + r_cp
+  along the span) and measure the distance along the normal of the surface they meet: over
+  a 20° ramp (vertical × cos 20°), a 3 cm step, a tilted body; nothing below (or farther
+  than ``max_ray_m``) reads inf.
 - A world's gust shows in the truth wind columns exactly while it blows.
 """
 
@@ -37,7 +40,7 @@ from flapnav.sim.rig import StandConfig, stand_plant
 from flapnav.world import World, load_world
 
 PARAMS = RobotParams()
-QUIET = dataclasses.replace(PARAMS, terms=Terms(sensor_noise=False))
+QUIET = dataclasses.replace(PARAMS, terms=Terms(sensor_noise=False, disturbances=False))
 LSB_A = PARAMS.current_sense.lsb_a
 MOCAP_DELAY_TICKS = 60
 TICK_S = 5e-4
@@ -80,9 +83,10 @@ def noisy_run(make_world) -> tuple[World, list[SensorFrame], np.ndarray]:
 
 @pytest.fixture(scope="module")
 def quiet_runs() -> dict[int, tuple[list[SensorFrame], np.ndarray]]:
-    """Noise off, 8 V on the floor, seeds 1 and 2."""
+    """Noise and disturbances off, 4 V on the floor (a stalled stroke draws 0.5 A, inside the
+    ADC's ±1.03 A), seeds 1 and 2."""
     world = load_world("hover")
-    return {seed: run_plant(world, QUIET, 300, volts=8.0, seed=seed) for seed in (1, 2)}
+    return {seed: run_plant(world, QUIET, 300, volts=4.0, seed=seed) for seed in (1, 2)}
 
 
 # --- commands and divergence ---------------------------------------------------------------
@@ -154,18 +158,62 @@ def test_currents_are_adc_codes_about_mid_scale(noisy_run) -> None:
     assert LSB_A == pytest.approx(3.3 / 4096 / (0.4 * 4.0), rel=1e-12)
 
 
-def test_sensed_current_is_bus_plus_quiescent(quiet_runs) -> None:
+def test_sensed_current_is_the_on_time_winding_current_plus_logic(quiet_runs) -> None:
     frames, rows = quiet_runs[1]
     cs = PARAMS.current_sense
-    for side, quiescent_a in (("left", cs.quiescent_left_a), ("right", cs.quiescent_right_a)):
+    for side, logic_a in (("left", cs.logic_supply_left_a), ("right", 0.0)):
+        sensed_a = rows[:, K.COL[f"current_{side}_a"]]
+        armature_a = rows[:, K.COL[f"armature_current_{side}_a"]]
+        # 4 V > 0 throughout: the on-time shunt sees the winding current itself
+        assert np.abs(sensed_a - (armature_a + logic_a)).max() <= 0.5 * LSB_A + 1e-12
+        bus_a = rows[:, K.COL[f"bus_current_{side}_a"]]
+        np.testing.assert_allclose(bus_a, 4.0 / PARAMS.supply.bus_voltage_v * armature_a)
+        assert np.ptp(armature_a) > 0.1  # the wing really moves onto its stop
+    assert [f.current_left_a for f in frames] == list(rows[:, K.COL["current_left_a"]])
+
+
+def test_bus_reading_option_reads_duty_times_winding_current() -> None:
+    sense = dataclasses.replace(QUIET.current_sense, bus_reading=True)
+    params = dataclasses.replace(QUIET, current_sense=sense)
+    _, rows = run_plant(load_world("hover"), params, 200, volts=4.0)
+    for side, logic_a in (("left", sense.logic_supply_left_a), ("right", 0.0)):
         sensed_a = rows[:, K.COL[f"current_{side}_a"]]
         bus_a = rows[:, K.COL[f"bus_current_{side}_a"]]
-        assert np.abs(sensed_a - (bus_a + quiescent_a)).max() <= 0.5 * LSB_A + 1e-12
-        # the bus current is duty (V / V_bus) × armature current
-        armature_a = rows[:, K.COL[f"armature_current_{side}_a"]]
-        np.testing.assert_allclose(bus_a, 8.0 / cs.bus_voltage_v * armature_a, rtol=1e-12)
-        assert np.ptp(armature_a) > 0.1  # the wing is really flapping
-    assert [f.current_left_a for f in frames] == list(rows[:, K.COL["current_left_a"]])
+        assert np.abs(sensed_a - (bus_a + logic_a)).max() <= 0.5 * LSB_A + 1e-12
+
+
+def test_the_sign_of_the_drive_sets_the_sign_the_shunt_sees() -> None:
+    _, rows = run_plant(load_world("hover"), QUIET, 200, volts=-4.0)
+    sensed_a = rows[:, K.COL["current_right_a"]]
+    armature_a = rows[:, K.COL["armature_current_right_a"]]
+    assert np.abs(sensed_a + armature_a).max() <= 0.5 * LSB_A + 1e-12
+
+
+def test_winding_warms_raising_its_resistance_and_the_bus_sags() -> None:
+    """4 V on the floor for 1 s, the stroke stalled on its stop: the copper loss i²·R (~2 W)
+    heats the winding at up to P/C_w (C_w = τ_w / R_w-h), less what leaks to the housing;
+    the current falls as the resistance rises; the bus sags under the load."""
+    params = dataclasses.replace(PARAMS, terms=Terms(sensor_noise=False))
+    _, rows = run_plant(load_world("hover"), params, 2000, volts=4.0)
+    th = PARAMS.thermal
+    capacity_j_per_k = th.winding_time_constant_s / th.winding_to_housing_k_per_w
+    for side in ("left", "right"):
+        temperature_c = rows[:, K.COL[f"winding_temperature_{side}_c"]]
+        current_a = rows[:, K.COL[f"armature_current_{side}_a"]]
+        loss_w = current_a[-1] ** 2 * 4.0 / current_a[-1]  # V·i at stall
+        bound_k = loss_w * 1.0 / capacity_j_per_k
+        assert temperature_c[0] == pytest.approx(th.ambient_c, abs=0.05)
+        assert 0.5 * bound_k < temperature_c[-1] - temperature_c[0] < 1.1 * bound_k
+        assert (np.diff(temperature_c[200:]) > -1e-6).all()
+        alpha = th.copper_coefficient_per_k
+        rise = temperature_c[-1] - temperature_c[200]
+        assert current_a[-1] == pytest.approx(current_a[200] / (1 + alpha * rise), rel=0.02)
+    bus_v = rows[:, K.COL["bus_voltage_v"]]
+    nominal_v = PARAMS.supply.bus_voltage_v
+    assert nominal_v - 1.5 < bus_v.min() < bus_v.max() < nominal_v
+    cold = dataclasses.replace(params, thermal=dataclasses.replace(params.thermal, enabled=False))
+    _, still = run_plant(load_world("hover"), cold, 10, volts=12.0)
+    assert still[-1, K.COL["winding_temperature_left_c"]] == PARAMS.thermal.ambient_c
 
 
 # --- IMU and motion capture --------------------------------------------------------------
@@ -398,7 +446,7 @@ def quat_wxyz(roll_deg: float, pitch_deg: float) -> np.ndarray:
         ((1.0, 0.0, 0.10), -20.0, 0.0, 0.0),  # straddling the step edge, rolled
     ],
 )
-def test_clearance_rays_match_the_surface_straight_below(
+def test_clearance_is_measured_along_the_normal_of_the_surface_below(
     make_world, position_m, roll_deg, pitch_deg, volts
 ) -> None:
     world = make_world(RAMP_AND_STEP, name="ramp-and-step")
@@ -410,6 +458,8 @@ def test_clearance_rays_match_the_surface_straight_below(
         plant.step(MotorCommand(volts, volts))
         for side, origin in zip(("left", "right"), ray_origins_m(plant), strict=True):
             expected_m = origin[2] - surface_below_m(origin[0], origin[1])
+            if abs(origin[0]) < 0.25 and abs(origin[1]) < 0.3:  # over the ramp
+                expected_m *= math.cos(math.radians(RAMP_PITCH_DEG))
             measured_m = plant.row[K.COL[f"clearance_{side}_m"]]
             assert measured_m == pytest.approx(expected_m, abs=1e-3)
             assert 0.03 < measured_m < 0.25

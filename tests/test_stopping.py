@@ -24,14 +24,17 @@ from flapnav.world import load_world, parse_world
 FIGURES = ("trajectory.png", "currents.png")
 
 
-def _signal_at_tick(monkeypatch, signum: int, tick: int) -> None:
-    """Send ``signum`` to this process from inside the flight software's ``tick``-th step."""
+def _signal_at_tick(monkeypatch, signum: int, tick: int, flight: int = 0) -> None:
+    """Send ``signum`` to this process from inside the ``tick``-th step of the flight
+    software of the ``flight``-th flight (0: the first) this process flies."""
     original = FlightSoftware.step
-    calls = {"n": 0}
+    order: dict[int, int] = {}  # flight software → its flight's index
+    ticks: dict[int, int] = {}
 
     def step(self, frame):
-        calls["n"] += 1
-        if calls["n"] == tick:
+        order.setdefault(id(self), len(order))
+        ticks[id(self)] = ticks.get(id(self), 0) + 1
+        if order[id(self)] == flight and ticks[id(self)] == tick:
             os.kill(os.getpid(), signum)
         return original(self, frame)
 
@@ -59,8 +62,7 @@ def test_a_signal_mid_sweep_stops_the_sweep_and_resume_redoes_the_rest(tmp_path,
     out = tmp_path / "sweep"
     argv = ["sweep", "hover", "--trials", "3", "--workers", "1", "--duration", "0.5"]
     argv += ["--no-figures", "--no-sensing", "--out", str(out)]
-    # each trial flies about 10,000 ticks: the signal arrives inside the second trial
-    _signal_at_tick(monkeypatch, signal.SIGTERM, 12_000)
+    _signal_at_tick(monkeypatch, signal.SIGTERM, 2000, flight=1)  # inside the second trial
     assert main(argv) == 143
     summary = json.loads((out / "summary.json").read_text())
     assert summary["interrupted"] is True

@@ -219,7 +219,7 @@ def _unknown_reason(name: str, allowed: Collection[str]) -> str:
 
 _POSITIVE_SUFFIXES = ("_s", "_hz", "_m", "_kg", "_ohm", "_kg_m3", "_m2")
 _POSITIVE_WORDS = frozenset({"resistance", "rate", "mass", "density"})
-_ANY_SIGN_WORDS = frozenset({"height", "mid", "center", "com"})
+_ANY_SIGN_WORDS = frozenset({"height", "mid", "center", "com", "asymmetry"})
 _NON_NEGATIVE_WORDS = frozenset({"noise", "margin", "friction", "delay"})
 
 
@@ -228,8 +228,9 @@ def sign_constraint(name: str) -> str | None:
 
     Words are the ``_``-separated parts of the name. In this order:
 
-    - a word among ``height``, ``mid``, ``center``, ``com`` (positions, offsets): None, any
-      finite value (``landing_ring_height_m = -0.03``, ``stroke_mid_rad``);
+    - a word among ``height``, ``mid``, ``center``, ``com``, ``asymmetry`` (positions,
+      offsets, left-right differences): None, any finite value (``landing_ring_height_m =
+      -0.03``, ``stroke_mid_rad``, ``resistance_asymmetry``);
     - a word among ``noise``, ``margin``, ``friction``, ``delay`` (may vanish): ``">= 0"``
       (``margin_m = 0``, ``coulomb_friction_n_m``, ``gyro_noise_rad_s``);
     - the name ends in ``_s``, ``_hz``, ``_m``, ``_kg``, ``_ohm``, ``_kg_m3`` or ``_m2``

@@ -18,6 +18,7 @@ A TOML file overrides any subset: its tables and keys mirror the dataclass field
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -121,43 +122,52 @@ class AeroParams:
 
 @dataclass(frozen=True)
 class GroundEffectParams:
-    """Empirical in-ground-effect factors on the wing force (lit §2, shaped to the paper).
+    """Ground effect: fitted factors on each wing's force, along the normal of the surface below.
 
-    With h̃ = clearance / c̄ (clearance from the wing's hinge line down to the surface below
-    it, by ray cast): lift (the force component along the body's thrust axis) is scaled by
-    1 + lift_gain·b((h̃ − lift_peak)/lift_width) − lift_reduction·b((h̃ −
-    lift_reduction_center)/lift_reduction_width) and the in-stroke-plane component (drag,
-    hence stroke load, hence motor current) by 1 − drag_reduction·b((h̃ − drag_trough) /
-    drag_width), b(x) = exp(−x²/2), both tapered smoothly to nothing between
-    ``fade_start_chords`` and ``fade_end_chords``. The paper's flights need the cycle-averaged
-    current near 2.3 c̄ to sit well below its 3.3 c̄ value; through this motor at resonance a
-    drag dip lowers the current only by raising the stroke amplitude, and so the lift (the
-    35 % dip alone would raise the lift by 36 % at 2.3 c̄ at constant voltage). The lift
-    reduction regime of flapping-wing ground effect (lit §2: enhancement, reduction,
-    recovery) is centred on the drag trough with the trough's width and takes that back, so
-    what remains is the lift enhancement the literature puts at +5-10 % near 3.3 c̄: on the
-    stand the lift peaks at 3.3 c̄ (+8.5 % over far field at 10-12 V) and falls gently below
-    it (+2-3 % at 1.9-2.3 c̄), the drag dips at 2.3 c̄, and the current falls ~3 % from far
-    field to 3.3 c̄ and ~5 % more to 2.3 c̄ (README, "Ground effect"). The lift's gradient
-    with clearance below the peak is what a roll near the ground feels as a negative
-    stiffness (the lower wing loses lift), so it is kept as gentle as the peak allows.
+    With h̃ = clearance / c̄ (the perpendicular distance from the wing's ray origin — hinge
+    line at the spanwise centre of pressure — to the surface straight below it, so a ramp or a
+    step edge counts), the wing's force component along that surface's normal is scaled by
+    k_n(h̃) and the rest (in the surface plane: the stroke's drag, hence the motor's load) by
+    k_t(h̃), each 1 + taper(h̃)·Σ_j a_j·b((h̃ − c_j)/w), b(x) = exp(−x²/2), centres c_j =
+    ``basis_first_chords`` + j·``basis_spacing_chords``, tapered smoothly to exactly 1 between
+    ``fade_start_chords`` and ``fade_end_chords``. The weights a_j are fitted at fixed wing
+    kinematics (independent of the motor) by ``flapnav calibrate ground-effect`` to the
+    tabulated targets ``flapnav/data/ground_effect_targets.csv`` (sources in that file and
+    docs/plant.md) and shipped in ``flapnav/data/ground_effect_fit.json``, which these defaults
+    read. The clearance the wake feels lags the geometric one by ``wake_lag_s`` (first order;
+    the wake needs about a wingbeat to reach the ground and come back) when
+    ``wake_lag_enabled``.
     """
 
     enabled: bool = True
-    lift_gain: float = 0.07  # calibrated: lift peak +8.5 % at 3.3 c̄ on the stand (lit: 5-10 %)
-    lift_peak_chords: float = 3.3  # paper
-    lift_width_chords: float = 0.45
-    drag_reduction: float = 0.35  # calibrated: the current signature (docstring)
-    drag_trough_chords: float = 2.3  # paper
-    drag_width_chords: float = 0.75
-    # the "reduction" regime of flapping-wing ground effect (Lu et al. 2016: enhancement,
-    # reduction, recovery as the wing nears the ground): less lift below the 3.3 c̄ peak
-    lift_reduction: float = 0.25  # calibrated: cancels the drag dip's stroke-driven lift
-    lift_reduction_center_chords: float = 2.3  # on the drag trough, with its width
-    lift_reduction_width_chords: float = 0.75
-    fade_start_chords: float = 4.5
-    fade_end_chords: float = 5.5  # lit: no effect beyond ~5 c̄ (1.5 R)
+    normal_weights: tuple[float, ...] = field(default_factory=lambda: _ge_fit("normal_weights"))
+    tangential_weights: tuple[float, ...] = field(
+        default_factory=lambda: _ge_fit("tangential_weights")
+    )
+    basis_first_chords: float = field(default_factory=lambda: _ge_fit("basis_first_chords"))
+    basis_spacing_chords: float = field(default_factory=lambda: _ge_fit("basis_spacing_chords"))
+    basis_width_chords: float = field(default_factory=lambda: _ge_fit("basis_width_chords"))
+    fade_start_chords: float = field(default_factory=lambda: _ge_fit("fade_start_chords"))
+    fade_end_chords: float = field(default_factory=lambda: _ge_fit("fade_end_chords"))
+    wake_lag_enabled: bool = True
+    wake_lag_s: float = 1.0 / 34.0  # one wingbeat (lit: the wake's round trip, ~1 wingbeat)
     max_ray_m: float = 1.0  # rays longer than this see no ground
+
+
+@functools.cache
+def _ge_fit_table() -> dict:
+    """The shipped ground-effect fit (``flapnav/data/ground_effect_fit.json``), read once."""
+    import json
+    from importlib import resources
+
+    text = resources.files("flapnav").joinpath("data/ground_effect_fit.json").read_text()
+    return json.loads(text)
+
+
+def _ge_fit(key: str):
+    """A value of the shipped ground-effect fit (``flapnav/data/ground_effect_fit.json``)."""
+    value = _ge_fit_table()[key]
+    return tuple(float(v) for v in value) if isinstance(value, list) else float(value)
 
 
 @dataclass(frozen=True)
@@ -179,19 +189,26 @@ class JointParams:
 
 @dataclass(frozen=True)
 class MotorParams:
-    """Brushed DC motor + gearbox per wing (flappy ``Actuator``).
+    """Brushed DC motor + gearbox per wing: the winding re-identified from the paper's currents.
 
-    Electrical: V − i·R = K·N·ψ̇ (no inductance); shaft: N·η·(K·i) drives the stroke, with the
-    reflected rotor inertia η·J·N², viscous η·b·N² and Coulomb η·f·N losses on the hinge.
+    Electrical: V − i·R(T) = K·N·ψ̇ (no inductance: its time constant, ~L/R ≈ 20 µs, is far
+    below a wingbeat); shaft: N·η·(K·i) drives the stroke, with the reflected rotor inertia
+    η·J·N², viscous η·b·N² and Coulomb η·f·N losses on the hinge. Flappy's winding (1.75
+    mN·m/A, 12.4 Ω) draws a mean |i| of 0.36 A at 12 V, half again the paper's 0.24 A, and its
+    slope is 2.4× the paper's: ``calibrated`` here is the winding (K, R at 25 °C) and the
+    no-load friction f, found by ``docs/plant.md``'s grid (rotor inertia and gear as flappy, so
+    the 34 Hz resonance stays) so that the on-time shunt reading at 3.3 c̄ lands on the paper's
+    fits at 10-15 V with the far-field lift on Flappy's map. f = 2.25e-4 N·m is a no-load
+    current f/K ≈ 64 mA, within the 30-80 mA of 8-10 mm coreless gearmotors.
     """
 
-    resistance_ohm: float = 12.4
-    torque_constant_n_m_per_a: float = 1.75e-3
-    gear_ratio: float = 10.0
-    gearbox_efficiency: float = 0.9
-    coulomb_friction_n_m: float = 2e-5
-    viscous_damping_n_m_s_per_rad: float = 9.74e-9
-    rotor_inertia_kg_m2: float = 7.03e-10
+    resistance_ohm: float = 8.0  # calibrated, at the thermal model's reference 25 °C
+    torque_constant_n_m_per_a: float = 3.5e-3  # calibrated
+    gear_ratio: float = 10.0  # flappy
+    gearbox_efficiency: float = 0.9  # flappy
+    coulomb_friction_n_m: float = 2.25e-4  # calibrated (no-load current 64 mA)
+    viscous_damping_n_m_s_per_rad: float = 9.74e-9  # flappy
+    rotor_inertia_kg_m2: float = 7.03e-10  # flappy
     driver_limit_v: float = 18.0  # flappy clamps each motor to ±18 V
 
     @property
@@ -212,23 +229,118 @@ class MotorParams:
 
 
 @dataclass(frozen=True)
-class CurrentSenseParams:
-    """The sensed current: each driver's DC-bus current through its shunt, ADC-sampled.
+class ThermalParams:
+    """Two-node thermal model of each motor: winding → housing → ambient.
 
-    An H-bridge chops a supply bus of ``bus_voltage_v`` at duty d = V/V_bus; the bus current,
-    averaged over a PWM period by the sense filter, is d·i_armature (negative while the
-    resonant wing returns energy). The driver's own supply current (``quiescent_*_a``) flows
-    through the same shunt. The shunt voltage is amplified and read by a 12-bit ADC with a
-    mid-scale offset (bidirectional). Chosen values (README, "The sensed current"): an 18 V
-    bus, the driver's ±18 V limit; quiescent currents calibrated so that the cycle-averaged
-    currents at 3.3 c̄, 12 V land on the paper's fits (0.242 A left, 0.205 A right) — the
-    paper's intercepts (0.062 A, 0.037 A) also say a constant current rides on each shunt,
-    larger on the left (there the logic supply shares the shunt).
+    Copper loss i²·R heats the winding (capacity C_w = τ_w/R_w-h) that passes it to the
+    housing (C_h = τ_h/R_h-a) and on to the air; R(T) = R_25·(1 + α·(T_w − 25 °C)), copper α =
+    0.393 %/K (IEC 60028). Thermal resistances and time constants: typical of 8-10 mm coreless
+    motors (maker datasheets, e.g. Maxon RE 10: winding-housing ~15 K/W, housing-ambient
+    ~45 K/W, τ ~4 s / ~110 s; recalled, not verified). At ~0.3 W of copper loss per motor the
+    winding settles ~20 K above ambient: R +8 %.
     """
 
-    bus_voltage_v: float = 18.0
-    quiescent_left_a: float = 0.057  # calibrated
-    quiescent_right_a: float = 0.020  # calibrated
+    enabled: bool = True
+    ambient_c: float = 25.0
+    copper_coefficient_per_k: float = 0.00393
+    reference_temperature_c: float = 25.0
+    winding_to_housing_k_per_w: float = 15.0
+    housing_to_ambient_k_per_w: float = 45.0
+    winding_time_constant_s: float = 4.0
+    housing_time_constant_s: float = 110.0
+
+
+@dataclass(frozen=True)
+class RippleParams:
+    """Brush commutation ripple in the winding current.
+
+    A brushed motor with n commutator segments (odd) makes 2n current pulses per rotor turn:
+    i·(1 + a·cos(2n·θ_rotor + φ)), θ_rotor = N·ψ. Small coreless motors have 3-5 segments and
+    5-15 % ripple (the range that ripple-counting position sensing relies on; lit). At 12 V the
+    rotor peaks near 3000 rad/s: ripple up to ~2.9 kHz, swept through 0 twice a wingbeat; the
+    2 kHz ADC folds the part above 1 kHz back into 0-1 kHz (after the anti-alias RC of
+    ``CurrentSenseParams``). The torque ripple is not fed back (the wing's inertia filters a
+    kHz torque to nothing).
+    """
+
+    enabled: bool = True
+    pulses_per_turn: int = 6  # 3 segments
+    relative_amplitude: float = 0.08
+    phase_rad: float = 0.0  # the commutator's angle at zero stroke (per robot)
+
+
+@dataclass(frozen=True)
+class SupplyParams:
+    """The drivers' bus: a battery seen through its converter, with internal resistance.
+
+    The firmware sets each H-bridge's duty for the nominal ``bus_voltage_v``, so a sagging
+    bus scales the drive: V_applied = V_cmd·V_bus/V_nominal. V_bus = V_open − R_src·I_bus,
+    with I_bus the drivers' and logic's draw; V_open falls with the charge drawn. Defaults: a
+    1S LiPo (3.7 V, 300 mAh, ~50 mΩ) through a fixed-ratio ×4.9 converter to 18 V: bus-side
+    source resistance 0.05·4.9² ≈ 1.2 Ω (a 3 % sag at the wingbeat's peak draw); 0.5 V of
+    cell over its useful 1080 C → 2.45 V of bus over 220 C, 0.011 V per bus coulomb.
+    """
+
+    enabled: bool = True
+    bus_voltage_v: float = 18.0  # nominal (the driver's ±18 V limit)
+    source_resistance_ohm: float = 1.2
+    discharge_v_per_c: float = 0.011
+
+
+@dataclass(frozen=True)
+class AeroVariabilityParams:
+    """Cycle-to-cycle aerodynamic variability: each wing's force × (1 + σ·x(t)).
+
+    x is an Ornstein-Uhlenbeck process of unit variance and correlation time ~one wingbeat
+    (unsteady wake and flexible-wing variability). σ = 2 % of force gives ~1 % of cycle-mean
+    current, the 0.5-1 % that lit §5 puts on real wingbeats.
+    """
+
+    enabled: bool = True
+    force_std: float = 0.02
+    correlation_time_s: float = 1.0 / 34.0
+
+
+@dataclass(frozen=True)
+class FabricationParams:
+    """One robot's fabrication asymmetry between wings and half-strokes (paper: it calibrates
+    each wing and half-stroke). Each *_asymmetry x makes the left value ×(1 + x) and the right
+    ×(1 − x). Defaults: a robot built like flappy's identified "trim" one (resistances 14.78
+    / 13.76 Ω: ±3.6 %; springs 0.01336 / 0.01330: ±0.2 %; stroke mid-points 0.03-0.04 rad)
+    with the left wing the stronger as the paper's; pitch stops glued 0.5° off (Flappy's yaw
+    trim, 0.1 N·mm); wing forces
+    ±2 % (hand-cut membranes)."""
+
+    enabled: bool = True
+    resistance_asymmetry: float = -0.036
+    torque_constant_asymmetry: float = 0.0
+    spring_asymmetry: float = 0.002
+    force_asymmetry: float = 0.02
+    stroke_mid_left_rad: float = 0.035
+    stroke_mid_right_rad: float = 0.03
+    pitch_stop_mid_left_rad: float = -0.0085
+    pitch_stop_mid_right_rad: float = 0.0085
+
+
+@dataclass(frozen=True)
+class CurrentSenseParams:
+    """The sensed current: each driver's shunt, sampled in the PWM on-time, through the ADC.
+
+    Hypothesis (docs/plant.md): each H-bridge's low-side shunt carries the winding current
+    during the on-time; the STM32 samples it there (centre-aligned PWM, the usual practice on
+    small motor drivers), so it reads sgn(V)·i — about |i|: negative only while the winding
+    pushes against the drive. ``bus_reading`` True instead reads the DC-bus current, the
+    PWM-averaged duty·i (on a 18 V bus its slope with voltage cannot match the paper's). The
+    logic (STM32, IMU, radio) draws ``logic_supply_left_a`` through the left shunt: the
+    paper's intercepts differ by 25 mA and its lines by 35-40 mA at 10-15 V (STM32F4 at full
+    speed 30-40 mA). A first-order RC at ``anti_alias_corner_hz`` sits before the ADC (a
+    typical shunt-amplifier filter against PWM edges); the shunt voltage is amplified and read
+    by a 12-bit ADC with a mid-scale offset (bidirectional).
+    """
+
+    bus_reading: bool = False
+    logic_supply_left_a: float = 0.037  # calibrated within the physical 25-40 mA (paper)
+    anti_alias_corner_hz: float = 3000.0
     shunt_ohm: float = 0.4  # paper
     amplifier_gain: float = 4.0  # ±1.03 A full scale, 0.5 mA per LSB
     adc_bits: int = 12
@@ -300,7 +412,10 @@ class ContactParams:
 
 @dataclass(frozen=True)
 class Terms:
-    """Switches for every physics term (ablations). All on is the faithful robot."""
+    """Switches for every physics term (ablations). All on is the faithful robot. The
+    disturbances of the sensed current switch in their own tables (``thermal``, ``ripple``,
+    ``supply``, ``aero_variability``, ``fabrication``: ``enabled``); ``disturbances`` False
+    turns them all off at once."""
 
     aerodynamics: bool = True
     rotational_damping: bool = True
@@ -308,6 +423,7 @@ class Terms:
     gusts: bool = True
     sensor_noise: bool = True
     gravity: bool = True
+    disturbances: bool = True
 
 
 @dataclass(frozen=True)
@@ -335,6 +451,11 @@ class RobotParams:
     joints: JointParams = field(default_factory=JointParams)
     motor: MotorParams = field(default_factory=MotorParams)
     current_sense: CurrentSenseParams = field(default_factory=CurrentSenseParams)
+    thermal: ThermalParams = field(default_factory=ThermalParams)
+    ripple: RippleParams = field(default_factory=RippleParams)
+    supply: SupplyParams = field(default_factory=SupplyParams)
+    aero_variability: AeroVariabilityParams = field(default_factory=AeroVariabilityParams)
+    fabrication: FabricationParams = field(default_factory=FabricationParams)
     imu: ImuParams = field(default_factory=ImuParams)
     mocap: MocapParams = field(default_factory=MocapParams)
     contact: ContactParams = field(default_factory=ContactParams)

@@ -1,4 +1,4 @@
-"""``flapnav calibrate ground|wall|flight``: the calibrations' command lines."""
+"""``flapnav calibrate ground|wall|flight|ground-effect``: the calibrations' command lines."""
 
 from __future__ import annotations
 
@@ -22,6 +22,7 @@ from flapnav.logs import write_json_atomic
 from flapnav.params import load_params
 from flapnav.recorded import read_recording
 from flapnav.rundir import claim_output_dir
+from flapnav.sim.ground_fit import fit_ground_effect, write_fit
 
 
 def _two_voltages(voltages: Sequence[float] | None) -> None:
@@ -82,6 +83,20 @@ def _cmd_wall(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_ground_effect(args: argparse.Namespace) -> int:
+    command = f"flapnav calibrate ground-effect --targets {args.targets.name}"
+    fit = fit_ground_effect(args.targets, command)
+    write_fit(fit, args.out)
+    print(
+        f"ground-effect fit of {args.targets}: normal factor peaks at "
+        f"{fit['normal_peak_chords']:.2f} c̄ ({fit['normal_peak_factor']:.3f}), tangential "
+        f"minimum at {fit['tangential_minimum_chords']:.2f} c̄ "
+        f"({fit['tangential_minimum_factor']:.3f}), rms residual {fit['rms_residual']:.4f}"
+    )
+    print(f"wrote {args.out}")
+    return 0
+
+
 def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``flapnav calibrate ground|wall|flight --out DIR [--workers K] [--seed N]``."""
     p = sub.add_parser(
@@ -111,6 +126,23 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
             "--params", type=Path, help="TOML file overriding robot parameters (see params.py)"
         )
         q.set_defaults(run=run)
+    data = Path(__file__).resolve().parent.parent / "data"
+    q = which.add_parser(
+        "ground-effect", help="fit the ground-effect factors to their tabulated targets"
+    )
+    q.add_argument(
+        "--targets",
+        type=Path,
+        default=data / "ground_effect_targets.csv",
+        help="target table (default: the shipped flapnav/data/ground_effect_targets.csv)",
+    )
+    q.add_argument(
+        "--out",
+        type=Path,
+        default=data / "ground_effect_fit.json",
+        help="fit file (default: the shipped flapnav/data/ground_effect_fit.json)",
+    )
+    q.set_defaults(run=_cmd_ground_effect)
     add_flight_parser(which)
 
 

@@ -66,9 +66,10 @@ WALL_DISTANCE_M = 0.062  # the stand's default: strikes near 60° of stroke
 
 
 def default_wall_distance_m(voltage_v: float) -> float:
-    """The wall of the strike calibration: the stand's 0.062 m from 10 V up (the paper's
-    range); nearer below, where the stroke no longer reaches 60° (8 V: 0.056 m)."""
-    return WALL_DISTANCE_M - 0.003 * max(0.0, 10.0 - voltage_v)
+    """The wall of the strike calibration: the stand's 0.062 m from 12 V up (a strike near
+    60° of the 70° stroke there); 3 mm nearer per volt below, where the stroke is shorter
+    (10 V: 0.056 m for its 59°, 8 V: 0.050 m)."""
+    return WALL_DISTANCE_M - 0.003 * max(0.0, 12.0 - voltage_v)
 
 
 WALL_SCENARIOS = {  # wall side → (wing that strikes, sweep in which it meets the wall)

@@ -66,8 +66,9 @@ TAKEOFF_RISE_M = 0.01
 """Truth: the body rose this far above its rest height. A flight climbs to its mission
 clearance (several centimetres); a robot that cannot lift itself shifts by a millimetre."""
 TAKEOFF_AIRBORNE_S = 0.5
-"""Truth: the landing gear was off every surface this long (about 17 wingbeats): a hop or a
-skid along a wall is not a flight."""
+"""Truth: the landing gear was off every surface this long at a stretch (about 17 wingbeats):
+a hop, a skid along a wall or the gear's contact flickering under the flapping is not a
+flight."""
 GOAL_TOLERANCE_M = 0.06
 """Truth: the body ended within the landing ring's radius (12 cm ring) of the goal, i.e.
 the goal point lies under the ring."""
@@ -282,13 +283,21 @@ class _FlightProgress:
             self._bar = None
 
 
+def _longest_run(flags: np.ndarray) -> int:
+    """The length of the longest stretch of True in ``flags`` (the gear's contact flickers
+    while the flapping shakes a robot that sits on the floor)."""
+    edges = np.diff(np.concatenate(([0], flags.astype(np.int8), [0])))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return int((ends - starts).max()) if starts.size else 0
+
+
 def truthful_outcome(log: dict[str, np.ndarray], plan: MissionPlan, claimed: Status) -> Status:
     """What a flight that ended ``claimed`` (the mission done, or out of time) truly did, from
     the log's truth (scoring only): ``no_takeoff`` if it never flew; a mission done is
     ``reached_goal`` only if it ended within GOAL_TOLERANCE_M of its goal."""
     z = log["z_m"]
     dt = float(np.median(np.diff(log["t_s"]))) if z.size > 1 else 0.0
-    airborne_s = float(np.count_nonzero(log["contact_gear"] == 0.0)) * dt
+    airborne_s = _longest_run(log["contact_gear"] == 0.0) * dt
     if z.size == 0 or z.max() - z[0] < TAKEOFF_RISE_M or airborne_s < TAKEOFF_AIRBORNE_S:
         return Status.NO_TAKEOFF
     if claimed != Status.REACHED_GOAL:

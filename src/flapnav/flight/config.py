@@ -20,11 +20,11 @@ class ModelParams:
 
     mass_kg: float = 0.01245  # flappy URDF total
     inertia_kg_m2: Vec3 = (5.2e-6, 4.3e-6, 3.2e-6)  # about the centre of mass, body axes
-    thrust_per_volt_n_per_v: float = 0.0204  # F_z = K_u·(V_s − V_0), stand, 10-12 V
-    thrust_offset_v: float = 3.75  # V_0
-    roll_torque_n_m_per_v: float = 1.07e-3  # K_φ: per volt of δV (flappy: 0.91e-3)
-    pitch_torque_n_m_per_v: float = -5.9e-4  # K_θ: per volt of V_b (nose up for V_b > 0)
-    yaw_torque_n_m_per_split: float = -3.7e-3  # K_ψ: per unit of σ
+    thrust_per_volt_n_per_v: float = 0.0215  # F_z = K_u·(V_s − V_0), stand, 10-11 V
+    thrust_offset_v: float = 5.2  # V_0
+    roll_torque_n_m_per_v: float = 1.19e-3  # K_φ: per volt of δV (flappy: 0.91e-3)
+    pitch_torque_n_m_per_v: float = -1.8e-3  # K_θ: per volt of V_b (nose up for V_b > 0)
+    yaw_torque_n_m_per_split: float = -3.1e-3  # K_ψ: per unit of σ
     flap_frequency_hz: float = 34.0
     gravity_m_s2: float = 9.81
     # the wing drive from which the stroke meets its stops and more drive lifts no more
@@ -42,8 +42,8 @@ class AltitudeGains:
     h_bound_n: float = 0.12  # h: bound on |Φᵀθ̃ + d|
     epsilon_n_m_s: float = 0.15  # ε: the robust term −h²·s/(4ε)
     gamma: Vec3 = (2e-4, 40.0, 2.0)  # adaptation rates for (m, V_0, d)
-    theta_min: Vec3 = (0.011, 1.5, -0.05)
-    theta_max: Vec3 = (0.018, 5.5, 0.05)
+    theta_min: Vec3 = (0.011, 3.0, -0.05)
+    theta_max: Vec3 = (0.018, 7.5, 0.05)
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,7 @@ class AttitudeGains:
     # The wings answer a change of kinematics only over a few wingbeats (a resonant
     # actuator), so the rate loop stays near 4 Hz and the attitude loop near 1.3 Hz.
     k_attitude_per_s: Vec3 = (8.0, 8.0, 4.0)  # ω_eq = −k·e_R
-    k_linear_n_m_s: Vec3 = (2.2e-4, 1.3e-4, 0.75e-4)
+    k_linear_n_m_s: Vec3 = (2.2e-4, 1.3e-4, 0.3e-4)
     h_bound_n_m: Vec3 = (6e-4, 6e-4, 4e-4)
     epsilon_n_m_s: Vec3 = (0.1, 0.1, 0.1)
     gamma: Vec3 = (1e-3, 1e-3, 5e-4)  # trim adaptation rates

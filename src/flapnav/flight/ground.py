@@ -37,27 +37,18 @@ def invert_curve(
     currents_a: np.ndarray,
     current_a: float,
     ceiling_fraction: float = 0.05,
-    rise_tolerance: float = 0.002,
 ) -> CurveReading:
     """Read ``current_a`` off a current-vs-clearance curve (clearances ascending).
 
-    The branch above the minimum runs from the largest clearance down to the first minimum
-    met on the way (the curve rising again by more than ``rise_tolerance`` of its far-field
-    value past the lowest point so far ends it); made non-decreasing, it is inverted by
-    linear interpolation. Below that minimum, the nearest clearance where the curve comes
-    back up to ``current_a`` is the alternative.
+    The branch above the minimum runs from the curve's lowest point (the drag minimum) up to
+    the largest clearance; made non-decreasing (the measured far field scatters by a few
+    tenths of a percent), it is inverted by linear interpolation. Below that minimum, the
+    nearest clearance where the curve comes back up to ``current_a`` is the alternative.
     """
     h = np.asarray(clearances_chords, dtype=float)
     c = np.asarray(currents_a, dtype=float)
-    n = len(h)
     c_far = float(c[-1])
-    tolerance = rise_tolerance * abs(c_far)
-    k = n - 1
-    for j in range(n - 2, -1, -1):
-        if c[j] < c[k]:
-            k = j
-        elif c[j] > c[k] + tolerance:
-            break
+    k = int(np.argmin(c))
     h_min, c_min = float(h[k]), float(c[k])
     up_h, up_c = h[k:], np.maximum.accumulate(c[k:])
     ceiling_a = c_far - ceiling_fraction * (c_far - c_min)

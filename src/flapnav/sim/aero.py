@@ -8,8 +8,9 @@ of pressure r_cp = R·r33/r22. The normal force integrates ½·ρ·c(r)·C_N(α)
 in closed form through the planform's span moments; it acts against U_n at (r_cp, chordwise
 d_cp(α) behind the leading edge, weighted by the z_cp moments). A quadratic rotational damping
 moment acts about the span. The motor's Coulomb friction (a smoothed tanh) is added here
-too. Ground effect scales the force's component along the body thrust
-axis (lift) and the rest (drag in the stroke plane) by factors of the clearance below the wing.
+too. Ground effect scales the force's component along the normal of the surface below the
+wing and the rest (in the surface plane) by fitted factors of the clearance along that normal;
+each wing's force carries its fabrication and cycle-to-cycle factor.
 
 `wing_force` is the pure kernel (tested on its own). `AeroCallback` installs it as MuJoCo's
 passive-force callback, a numba ``cfunc`` that runs inside ``mj_step`` without the GIL: the
@@ -36,7 +37,7 @@ from flapnav.params import RobotParams
 
 # --- float context layout (per plant) ---------------------------------------------------
 F_WIND = 0  # 3: air velocity, world frame, m/s
-F_CLEARANCE = 3  # 2: clearance below each wing's hinge line, m (inf: nothing below)
+F_CLEARANCE = 3  # 2: clearance the wake feels below each wing, along the surface normal, m
 F_RHO = 5
 F_LENGTH = 6
 F_CHORD = 7
@@ -46,18 +47,21 @@ F_CRD = 16
 F_CN = 17  # 3
 F_COP = 20  # 4
 F_GE_ON = 24
-F_LIFT_GAIN, F_LIFT_PEAK, F_LIFT_WIDTH = 25, 26, 27
-F_DRAG_RED, F_DRAG_TROUGH, F_DRAG_WIDTH = 28, 29, 30
-F_FADE_START, F_FADE_END = 31, 32
-F_AERO_ON, F_RD_ON = 33, 34
-F_FRICTION, F_FRICTION_RATE = 35, 36  # motor Coulomb friction at the hinge, N·m; smoothing rad/s
-F_LIFT_RED, F_LIFT_RED_CENTER, F_LIFT_RED_WIDTH = 37, 38, 39
-F_OUT = 40  # per wing block of F_OUT_STRIDE: force(3) point(3) lift drag k_lift k_drag
+F_GE_NBASIS, F_GE_FIRST, F_GE_SPACING, F_GE_WIDTH = 25, 26, 27, 28
+F_FADE_START, F_FADE_END = 29, 30
+F_AERO_ON, F_RD_ON = 31, 32
+F_FRICTION, F_FRICTION_RATE = 33, 34  # motor Coulomb friction at the hinge, N·m; smoothing rad/s
+F_FORCE_SCALE = 35  # 2: each wing's force factor (fabrication × cycle-to-cycle variability)
+F_GROUND_NORMAL = 37  # 2 × 3: unit normal of the surface below each wing, world frame
+MAX_GE_BASIS = 12
+F_GE_NORMAL_W = 43  # MAX_GE_BASIS weights of the factor along the surface normal
+F_GE_TANGENT_W = F_GE_NORMAL_W + MAX_GE_BASIS  # ... and of the factor in the surface plane
+F_OUT = F_GE_TANGENT_W + MAX_GE_BASIS  # per wing: force(3) point(3) lift drag k_normal k_tangent
 F_OUT_STRIDE = 10
-F_ACC = 60  # accumulators: lift_sum, drag_sum(2 wings), steps
-F_SCRATCH = 64  # 7 × 3 working vectors of the callback (no allocation per step)
-F_ACC_TORQUE = 88  # 3: Σ aerodynamic torque about the torso origin, world frame, N·m
-F_SIZE = 92
+F_ACC = F_OUT + 2 * F_OUT_STRIDE  # accumulators: lift_sum, drag_sum(2 wings), steps
+F_SCRATCH = F_ACC + 4  # 7 × 3 working vectors of the callback (no allocation per step)
+F_ACC_TORQUE = F_SCRATCH + 21  # 3: Σ aerodynamic torque about the torso origin, world, N·m
+F_SIZE = F_ACC_TORQUE + 3
 
 # --- int context layout (per plant) -----------------------------------------------------
 I_CVEL, I_SUBTREE_COM, I_XPOS, I_XMAT, I_CDOF, I_QFRC = 0, 1, 2, 3, 4, 5
@@ -108,7 +112,8 @@ def _bump(x: float) -> float:
 
 @numba.njit(cache=True)
 def ground_effect_factors(clearance_m: float, f: np.ndarray) -> tuple[float, float]:
-    """(lift factor, drag factor) at ``clearance_m`` below the wing (see GroundEffectParams)."""
+    """(factor along the surface normal, factor in the surface plane) at ``clearance_m``
+    (see GroundEffectParams): 1 + taper·Σ_j a_j·b((h̃ − c_j)/w), exactly 1 beyond the fade."""
     if f[F_GE_ON] == 0.0 or not math.isfinite(clearance_m):
         return 1.0, 1.0
     h = clearance_m / f[F_CHORD]
@@ -119,10 +124,13 @@ def ground_effect_factors(clearance_m: float, f: np.ndarray) -> tuple[float, flo
     if h > start:
         s = (h - start) / (end - start)
         taper = 1.0 - s * s * (3.0 - 2.0 * s)
-    k_lift = 1.0 + taper * f[F_LIFT_GAIN] * _bump((h - f[F_LIFT_PEAK]) / f[F_LIFT_WIDTH])
-    k_lift -= taper * f[F_LIFT_RED] * _bump((h - f[F_LIFT_RED_CENTER]) / f[F_LIFT_RED_WIDTH])
-    k_drag = 1.0 - taper * f[F_DRAG_RED] * _bump((h - f[F_DRAG_TROUGH]) / f[F_DRAG_WIDTH])
-    return k_lift, k_drag
+    k_normal = 0.0
+    k_tangent = 0.0
+    for j in range(int(f[F_GE_NBASIS])):
+        b = _bump((h - f[F_GE_FIRST] - j * f[F_GE_SPACING]) / f[F_GE_WIDTH])
+        k_normal += f[F_GE_NORMAL_W + j] * b
+        k_tangent += f[F_GE_TANGENT_W + j] * b
+    return 1.0 + taper * k_normal, 1.0 + taper * k_tangent
 
 
 @numba.njit(cache=True)
@@ -134,8 +142,10 @@ def wing_force(
     omega: np.ndarray,
     v_hinge_air: np.ndarray,
     thrust_axis: np.ndarray,
-    k_lift: float,
-    k_drag: float,
+    ground_normal: np.ndarray,
+    k_normal: float,
+    k_tangent: float,
+    scale: float,
     f: np.ndarray,
     out: np.ndarray,
 ) -> float:
@@ -143,7 +153,9 @@ def wing_force(
 
     All vectors world frame, SI. ``e_chord`` points from the trailing edge to the leading
     edge (the plate hangs along −e_chord from its hinge). ``v_hinge_air`` is the hinge
-    point's velocity relative to the air. Returns the rotational-damping moment about
+    point's velocity relative to the air. The plate's force × ``scale`` is split along the
+    unit ``ground_normal`` (× ``k_normal``) and in the surface plane (× ``k_tangent``); lift
+    is the result along ``thrust_axis``. Returns the rotational-damping moment about
     ``e_span`` in N·m.
     """
     length, chord, rho = f[F_LENGTH], f[F_CHORD], f[F_RHO]
@@ -178,17 +190,17 @@ def wing_force(
         + f[F_COP + 3] * math.cos(5.0 * alpha)
     )
     offset = chord * d_cp * qz / q if q > 0.0 else 0.0
-    sign = -1.0 if un > 0.0 else 1.0
+    sign = -scale if un > 0.0 else scale
     fx = sign * normal_force * e_normal[0]
     fy = sign * normal_force * e_normal[1]
     fz = sign * normal_force * e_normal[2]
+    if k_normal != 1.0 or k_tangent != 1.0:
+        along = fx * ground_normal[0] + fy * ground_normal[1] + fz * ground_normal[2]
+        nx, ny, nz = along * ground_normal[0], along * ground_normal[1], along * ground_normal[2]
+        fx = k_normal * nx + k_tangent * (fx - nx)
+        fy = k_normal * ny + k_tangent * (fy - ny)
+        fz = k_normal * nz + k_tangent * (fz - nz)
     lift = fx * thrust_axis[0] + fy * thrust_axis[1] + fz * thrust_axis[2]
-    if k_lift != 1.0 or k_drag != 1.0:
-        lx, ly, lz = lift * thrust_axis[0], lift * thrust_axis[1], lift * thrust_axis[2]
-        fx = k_lift * lx + k_drag * (fx - lx)
-        fy = k_lift * ly + k_drag * (fy - ly)
-        fz = k_lift * lz + k_drag * (fz - lz)
-        lift *= k_lift
     px = hinge[0] + r_cp * e_span[0] - offset * e_chord[0]
     py = hinge[1] + r_cp * e_span[1] - offset * e_chord[1]
     pz = hinge[2] + r_cp * e_span[2] - offset * e_chord[2]
@@ -250,13 +262,16 @@ def _apply(
         v_air[0] = cvel[body, 3] + omega[1] * cz - omega[2] * cy - f[F_WIND]
         v_air[1] = cvel[body, 4] + omega[2] * cx - omega[0] * cz - f[F_WIND + 1]
         v_air[2] = cvel[body, 5] + omega[0] * cy - omega[1] * cx - f[F_WIND + 2]
-        k_lift, k_drag = ground_effect_factors(f[F_CLEARANCE + w], f)
+        k_normal, k_tangent = ground_effect_factors(f[F_CLEARANCE + w], f)
         out = f[F_OUT + w * F_OUT_STRIDE : F_OUT + (w + 1) * F_OUT_STRIDE]
+        ground = f[F_GROUND_NORMAL + 3 * w : F_GROUND_NORMAL + 3 * w + 3]
+        scale = f[F_FORCE_SCALE + w]
         damping = wing_force(
-            hinge, e_span, e_normal, e_chord, omega, v_air, thrust, k_lift, k_drag, f, out
-        )
-        out[8] = k_lift
-        out[9] = k_drag
+            hinge, e_span, e_normal, e_chord, omega, v_air, thrust, ground, k_normal, k_tangent,
+            scale, f, out,
+        )  # fmt: skip
+        out[8] = k_normal
+        out[9] = k_tangent
         fx, fy, fz = out[0], out[1], out[2]
         if f[F_AERO_ON] == 0.0:
             fx = fy = fz = 0.0
@@ -332,28 +347,35 @@ def pack_params(params: RobotParams) -> np.ndarray:
     f[F_CN : F_CN + 3] = aero.normal_coeff
     f[F_COP : F_COP + 4] = aero.cop_coeff
     f[F_GE_ON] = 1.0 if ge.enabled else 0.0
-    f[F_LIFT_GAIN], f[F_LIFT_PEAK], f[F_LIFT_WIDTH] = (
-        ge.lift_gain,
-        ge.lift_peak_chords,
-        ge.lift_width_chords,
-    )
-    f[F_DRAG_RED], f[F_DRAG_TROUGH], f[F_DRAG_WIDTH] = (
-        ge.drag_reduction,
-        ge.drag_trough_chords,
-        ge.drag_width_chords,
-    )
+    n_basis = len(ge.normal_weights)
+    if n_basis > MAX_GE_BASIS or len(ge.tangential_weights) != n_basis:
+        raise ValueError(
+            f"ground effect: {n_basis} normal and {len(ge.tangential_weights)} tangential "
+            f"weights; both must have the same count, at most {MAX_GE_BASIS}"
+        )
+    f[F_GE_NBASIS] = n_basis
+    f[F_GE_FIRST], f[F_GE_SPACING] = ge.basis_first_chords, ge.basis_spacing_chords
+    f[F_GE_WIDTH] = ge.basis_width_chords
+    f[F_GE_NORMAL_W : F_GE_NORMAL_W + n_basis] = ge.normal_weights
+    f[F_GE_TANGENT_W : F_GE_TANGENT_W + n_basis] = ge.tangential_weights
     f[F_FADE_START], f[F_FADE_END] = ge.fade_start_chords, ge.fade_end_chords
-    f[F_LIFT_RED], f[F_LIFT_RED_CENTER], f[F_LIFT_RED_WIDTH] = (
-        ge.lift_reduction,
-        ge.lift_reduction_center_chords,
-        ge.lift_reduction_width_chords,
-    )
+    f[F_FORCE_SCALE : F_FORCE_SCALE + 2] = wing_force_scales(params)
+    for w in range(2):
+        f[F_GROUND_NORMAL + 3 * w + 2] = 1.0
     f[F_AERO_ON] = 1.0 if terms.aerodynamics else 0.0
     f[F_RD_ON] = 1.0 if terms.rotational_damping and terms.aerodynamics else 0.0
     motor = params.motor
     f[F_FRICTION] = motor.gearbox_efficiency * motor.coulomb_friction_n_m * motor.gear_ratio
     f[F_FRICTION_RATE] = FRICTION_SMOOTHING_RAD_S
     return f
+
+
+def wing_force_scales(params: RobotParams) -> tuple[float, float]:
+    """Each wing's fabrication force factor (left, right): 1 ± ``force_asymmetry``."""
+    fab = params.fabrication
+    if not (fab.enabled and params.terms.disturbances):
+        return 1.0, 1.0
+    return 1.0 + fab.force_asymmetry, 1.0 - fab.force_asymmetry
 
 
 def _ancestor_dofs(model: mujoco.MjModel, body: int) -> list[int]:
@@ -416,7 +438,7 @@ class AeroCallback:
         self._open = True
 
     def force_of(self, wing: int) -> np.ndarray:
-        """Last step's force(3), point(3), lift, drag, k_lift, k_drag of wing 0/1."""
+        """Last step's force(3), point(3), lift, drag, k_normal, k_tangent of wing 0/1."""
         start = F_OUT + wing * F_OUT_STRIDE
         return self.fctx[start : start + F_OUT_STRIDE]
 

@@ -189,9 +189,21 @@ def _landing_gear(torso: ET.Element, params: RobotParams) -> None:
         )
 
 
+def side_fabrication(params: RobotParams, side: str) -> tuple[float, float, float]:
+    """(spring factor, stroke mid-point offset rad, pitch-stop mid-point offset rad) of one
+    wing from ``FabricationParams`` (1, 0, 0 when fabrication asymmetry is off)."""
+    fab = params.fabrication
+    if not (fab.enabled and params.terms.disturbances):
+        return 1.0, 0.0, 0.0
+    if side == "left":
+        return 1.0 + fab.spring_asymmetry, fab.stroke_mid_left_rad, fab.pitch_stop_mid_left_rad
+    return 1.0 - fab.spring_asymmetry, fab.stroke_mid_right_rad, fab.pitch_stop_mid_right_rad
+
+
 def _wing(torso: ET.Element, params: RobotParams, side: str) -> None:
     joints, wing, motor = params.joints, params.wing, params.motor
     sign = 1.0 if side == "left" else -1.0
+    spring_scale, mid_rad, pitch_mid_rad = side_fabrication(params, side)
     stroke = ET.SubElement(
         torso,
         "body",
@@ -206,8 +218,8 @@ def _wing(torso: ET.Element, params: RobotParams, side: str) -> None:
         name=f"stroke_{side}",
         type="hinge",
         axis=_fmt((0.0, 0.0, -sign)),
-        stiffness=f"{joints.stroke_spring_n_m_per_rad:.10g}",
-        springref=f"{joints.stroke_mid_rad:.10g}",
+        stiffness=f"{joints.stroke_spring_n_m_per_rad * spring_scale:.10g}",
+        springref=f"{joints.stroke_mid_rad + mid_rad:.10g}",
         damping=f"{eta * motor.viscous_damping_n_m_s_per_rad * n * n:.10g}",
         armature=f"{eta * motor.rotor_inertia_kg_m2 * n * n:.10g}",
         range=_fmt((-joints.stroke_limit_rad, joints.stroke_limit_rad)),
@@ -222,7 +234,9 @@ def _wing(torso: ET.Element, params: RobotParams, side: str) -> None:
         type="hinge",
         axis="0 1 0",
         damping=f"{joints.pitch_damping_n_m_s_per_rad:.10g}",
-        range=_fmt((-joints.pitch_limit_rad, joints.pitch_limit_rad)),
+        range=_fmt(
+            (pitch_mid_rad - joints.pitch_limit_rad, pitch_mid_rad + joints.pitch_limit_rad)
+        ),
         **{"class": "limit"},
     )
     ET.SubElement(

@@ -9,6 +9,7 @@ kept separately in ``row`` (the flight log's layout: sensor columns then truth c
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import mujoco
@@ -17,7 +18,7 @@ import numpy as np
 from flapnav.frames import MotorCommand, SensorFrame
 from flapnav.params import RobotParams
 from flapnav.sim import kernel as K
-from flapnav.sim.aero import AeroCallback
+from flapnav.sim.aero import AeroCallback, wing_force_scales
 from flapnav.sim.model import ExtraBox, ModelIndex, StandMount, build_mjcf
 from flapnav.sim.sensors import NOISE_BLOCK_ROWS, NoiseBank, draw_imu_biases
 from flapnav.world import World
@@ -40,6 +41,17 @@ class ContactState:
     @property
     def any(self) -> bool:
         return self.wing[0] or self.wing[1] or self.torso or self.gear
+
+
+def motor_windings(params: RobotParams) -> tuple[tuple[float, float], tuple[float, float]]:
+    """((R_25 Ω, K N·m/A) left, (...) right): the nominal winding with the robot's
+    fabrication asymmetry (left ×(1 + x), right ×(1 − x)) when that disturbance is on."""
+    motor, fab = params.motor, params.fabrication
+    r, k = motor.resistance_ohm, motor.torque_constant_n_m_per_a
+    if not (fab.enabled and params.terms.disturbances):
+        return (r, k), (r, k)
+    dr, dk = fab.resistance_asymmetry, fab.torque_constant_asymmetry
+    return (r * (1.0 + dr), k * (1.0 + dk)), (r * (1.0 - dr), k * (1.0 - dk))
 
 
 class Plant:
@@ -66,7 +78,9 @@ class Plant:
         self.aero = AeroCallback(
             self.model, self.data, p, index.torso_body, index.wing_body, index.stroke_dof
         )
-        self._noise = NoiseBank(rng, p.terms.sensor_noise)
+        self._noise = NoiseBank(
+            rng, p.terms.sensor_noise, p.aero_variability.enabled and p.terms.disturbances
+        )
         gyro_bias, accel_bias = draw_imu_biases(p.imu, rng, p.terms.sensor_noise)
         self._limit_v = p.motor.driver_limit_v
         self.row = np.full(len(ROW_COLUMNS), np.nan)
@@ -110,21 +124,64 @@ class Plant:
         ic[K.K_GROUPS] = WORLD_RAY_GROUPS.ctypes.data
         ic[K.K_GEOMID] = self._geomid.ctypes.data
         ic[K.K_NQ], ic[K.K_NV], ic[K.K_NBODY] = m.nq, m.nv, m.nbody
+        ic[K.K_GAINPRM] = m.actuator_gainprm.ctypes.data
+        ic[K.K_BIASPRM] = m.actuator_biasprm.ctypes.data
         return ic
 
     def _float_context(self, gyro_bias: np.ndarray, accel_bias: np.ndarray) -> np.ndarray:
         p = self.params
         cs, motor = p.current_sense, p.motor
+        on = p.terms.disturbances
         fc = np.zeros(K.P_SIZE)
-        fc[K.P_BACK_EMF] = motor.torque_constant_n_m_per_a * motor.gear_ratio
-        fc[K.P_RESISTANCE] = motor.resistance_ohm
-        fc[K.P_BUS_V] = cs.bus_voltage_v
-        fc[K.P_QUIESCENT] = cs.quiescent_left_a
-        fc[K.P_QUIESCENT + 1] = cs.quiescent_right_a
+        for side, (resistance, torque_constant) in enumerate(motor_windings(p)):
+            fc[K.P_BACK_EMF + side] = torque_constant * motor.gear_ratio
+            fc[K.P_R_REF + side] = resistance
+            fc[K.P_RESISTANCE + side] = resistance
+            fc[K.P_TORQUE_GAIN + side] = (
+                motor.gearbox_efficiency * motor.gear_ratio * torque_constant
+            )
+        fc[K.P_GEAR] = motor.gear_ratio
+        fc[K.P_LOGIC] = cs.logic_supply_left_a
+        fc[K.P_BUS_READING] = 1.0 if cs.bus_reading else 0.0
         fc[K.P_CURRENT_NOISE] = cs.noise_rms_a
         fc[K.P_VOLTS_PER_AMP] = cs.shunt_ohm * cs.amplifier_gain
         fc[K.P_LSB_V] = cs.adc_reference_v / 2**cs.adc_bits
         fc[K.P_ADC_BITS] = cs.adc_bits
+        fc[K.P_AA_CORNER] = cs.anti_alias_corner_hz
+        ripple = p.ripple
+        fc[K.P_RIPPLE_ON] = 1.0 if ripple.enabled and on else 0.0
+        fc[K.P_RIPPLE_N] = ripple.pulses_per_turn
+        fc[K.P_RIPPLE_AMP] = ripple.relative_amplitude
+        fc[K.P_RIPPLE_PHASE] = ripple.phase_rad
+        th = p.thermal
+        fc[K.P_THERMAL_ON] = 1.0 if th.enabled and on else 0.0
+        fc[K.P_WINDING_C : K.P_WINDING_C + 2] = th.ambient_c
+        fc[K.P_HOUSING_C : K.P_HOUSING_C + 2] = th.ambient_c
+        fc[K.P_AMBIENT_C] = th.ambient_c
+        fc[K.P_ALPHA_CU] = th.copper_coefficient_per_k
+        fc[K.P_T_REF] = th.reference_temperature_c
+        fc[K.P_RTH_WH] = th.winding_to_housing_k_per_w
+        fc[K.P_RTH_HA] = th.housing_to_ambient_k_per_w
+        fc[K.P_C_W] = th.winding_time_constant_s / th.winding_to_housing_k_per_w
+        fc[K.P_C_H] = th.housing_time_constant_s / th.housing_to_ambient_k_per_w
+        supply = p.supply
+        fc[K.P_SUPPLY_ON] = 1.0 if supply.enabled and on else 0.0
+        fc[K.P_BUS_NOMINAL] = supply.bus_voltage_v
+        fc[K.P_BUS_OPEN] = supply.bus_voltage_v
+        fc[K.P_BUS_NOW] = supply.bus_voltage_v
+        fc[K.P_SOURCE_R] = supply.source_resistance_ohm
+        fc[K.P_DISCHARGE] = supply.discharge_v_per_c
+        var = p.aero_variability
+        fc[K.P_VAR_ON] = 1.0 if var.enabled and on else 0.0
+        fc[K.P_VAR_STD] = var.force_std
+        fc[K.P_VAR_RHO] = math.exp(-self.tick_dt_s / var.correlation_time_s)
+        fc[K.P_FAB_SCALE : K.P_FAB_SCALE + 2] = wing_force_scales(p)
+        ge = p.ground_effect
+        lag = ge.wake_lag_enabled and ge.wake_lag_s > 0.0
+        fc[K.P_WAKE_ALPHA] = min(1.0, self.tick_dt_s / ge.wake_lag_s) if lag else 1.0
+        fc[K.P_GE_FAR_M] = 2.0 * ge.fade_end_chords * p.wing.mean_chord_m
+        fc[K.P_CLEARANCE_TRUE : K.P_CLEARANCE_TRUE + 2] = math.inf
+        fc[K.P_TICK_DT] = self.tick_dt_s
         fc[K.P_GYRO_NOISE] = p.imu.gyro_noise_rad_s
         fc[K.P_ACCEL_NOISE] = p.imu.accel_noise_m_s2
         fc[K.P_GYRO_BIAS : K.P_GYRO_BIAS + 3] = gyro_bias
