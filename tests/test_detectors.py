@@ -218,7 +218,7 @@ def test_strike_confirmation_and_episodes() -> None:
         assert not detector.update(_stats(k, free))
     assert not detector.update(_stats(36, struck))  # a new episode needs two strikes again
     # a rise of both half-strokes alike (a change of ground clearance) is no strike
-    both = {pair: 1.3 * bounds.bound_a(*pair, 12.0) for pair in free}
+    both = _at_rise(bounds, dict.fromkeys(free, 1.3), 12.0)
     assert not [e for k in range(80, 90) for e in detector.update(_stats(k, both))]
     detector = StrikeDetector(bounds)
     left_back = dict(free)

@@ -333,14 +333,18 @@ class CurrentSenseParams:
     PWM-averaged duty·i (on a 18 V bus its slope with voltage cannot match the paper's). The
     logic (STM32, IMU, radio) draws ``logic_supply_left_a`` through the left shunt: the
     paper's intercepts differ by 25 mA and its lines by 35-40 mA at 10-15 V (STM32F4 at full
-    speed 30-40 mA). A first-order RC at ``anti_alias_corner_hz`` sits before the ADC (a
-    typical shunt-amplifier filter against PWM edges); the shunt voltage is amplified and read
-    by a 12-bit ADC with a mid-scale offset (bidirectional).
+    speed 30-40 mA). A first-order RC at ``anti_alias_corner_hz`` sits before the ADC: the
+    usual anti-alias design for a 2 kHz sampler puts it at half the Nyquist frequency, where it
+    still passes the half-stroke currents' harmonics (≤ 200 Hz) within 7 %; a corner above
+    Nyquist (a PWM-edge filter alone, 3 kHz) lets the 1-3 kHz commutation ripple alias into
+    ±3 % swings of the cycle-mean current, beating at 2000/34 Hz's fractional part (every
+    5.6 wingbeats), three times the 0.5-1 % lit §5 puts on real wingbeats. The shunt voltage
+    is amplified and read by a 12-bit ADC with a mid-scale offset (bidirectional).
     """
 
     bus_reading: bool = False
     logic_supply_left_a: float = 0.037  # calibrated within the physical 25-40 mA (paper)
-    anti_alias_corner_hz: float = 3000.0
+    anti_alias_corner_hz: float = 500.0
     shunt_ohm: float = 0.4  # paper
     amplifier_gain: float = 4.0  # ±1.03 A full scale, 0.5 mA per LSB
     adc_bits: int = 12
