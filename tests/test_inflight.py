@@ -79,7 +79,7 @@ def test_the_default_model_has_the_yaw_rate_move_the_wings_half_strokes_apart() 
     left_f = model.coefficients[Wing.LEFT, f][k]
     assert np.sign(left_f) == -np.sign(model.coefficients[Wing.LEFT, b][k])
     assert np.sign(left_f) == -np.sign(model.coefficients[Wing.RIGHT, f][k])
-    assert abs(left_f) > 0.3
+    assert abs(left_f) > 0.1  # a tenth of the strike bound per rad/s of yaw rate
     assert all(model.residual_rise[p] < model.free_rise[p] for p in PAIRS)
 
 

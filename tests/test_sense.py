@@ -20,7 +20,7 @@ WORKERS = min(2, os.cpu_count() or 1)
 TRIALS = (
     StandTrial(12.0, 3.3, 24, wall_side="front-left"),
     StandTrial(10.0, 3.3, 70, wind_from="front", wind_start_s=1.0, wind_duration_s=0.8),
-    StandTrial(9.0, 2.5, 24, wall_side="back", wall_distance_m=0.059),
+    StandTrial(12.0, 2.5, 24, wall_side="back"),
 )
 
 

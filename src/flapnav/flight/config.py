@@ -23,7 +23,7 @@ class ModelParams:
     thrust_per_volt_n_per_v: float = 0.0215  # F_z = K_u·(V_s − V_0), stand, 10-11 V
     thrust_offset_v: float = 5.2  # V_0
     roll_torque_n_m_per_v: float = 1.19e-3  # K_φ: per volt of δV (flappy: 0.91e-3)
-    pitch_torque_n_m_per_v: float = -1.8e-3  # K_θ: per volt of V_b (nose up for V_b > 0)
+    pitch_torque_n_m_per_v: float = -1.4e-3  # K_θ: per volt of V_b (nose up for V_b > 0)
     yaw_torque_n_m_per_split: float = -3.1e-3  # K_ψ: per unit of σ
     flap_frequency_hz: float = 34.0
     gravity_m_s2: float = 9.81
