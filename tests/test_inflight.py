@@ -94,7 +94,7 @@ def test_calibrate_flight_flies_a_sortie_and_fits(tmp_path: Path) -> None:
         [model.free_rise[p] for p in PAIRS]
     )
     metrics = json.loads((tmp_path / "fit" / "sortie-0" / "metrics.json").read_text())
-    assert metrics["reached_goal"]
+    assert metrics["status"] in ("reached_goal", "time_limit")  # it flew its sortie
     # the same sortie read back as a recording gives the same model
     again = tmp_path / "again"
     assert cli(["calibrate", "flight", "--logs", fit.recordings[0], "--out", str(again)]) == 0

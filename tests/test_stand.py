@@ -23,11 +23,13 @@ What they prove, open loop at the paper's 34 Hz unless said (seed 0, 40 wingbeat
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
 import pytest
 
+from flapnav.experiments.stand import stand
 from flapnav.params import GroundEffectParams, RobotParams, Terms
 from flapnav.sim.rig import STAND_COLUMNS, WALL_SIDES, StandConfig, wall_box
 
@@ -288,3 +290,15 @@ def test_rows_one_per_wingbeat_and_summary_of_the_settled(stand_run) -> None:
     assert np.ptp(lift) < 0.03 * lift.mean()
     # and the wings' cycle-to-cycle force variability (2 %) adds its scatter
     assert np.median(np.abs(lift - np.median(lift))) < 0.006 * lift.mean()
+
+
+def test_stand_run_reports_drift_scatter_and_the_current_spectrum(tmp_path) -> None:
+    config = StandConfig(voltage_v=12.0, clearance_chords=None, wingbeats=40)
+    result = stand(config, tmp_path / "stand", seed=0, compare_clean=True)
+    summary = json.loads((tmp_path / "stand" / "summary.json").read_text())
+    assert (tmp_path / "stand" / "stand_spectrum.png").stat().st_size > 10_000
+    assert len(result.samples["t_s"]) == len(result.samples["current_left_a"]) > 2000
+    # the disturbed current scatters from wingbeat to wingbeat by a few tenths of a percent
+    # to a couple of percent (ADC noise alone: about 0.3 %)
+    assert 0.002 < summary["scatter_left"] < 0.03 and 0.002 < summary["scatter_right"] < 0.03
+    assert summary["status"] == "complete"

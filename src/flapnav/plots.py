@@ -22,6 +22,32 @@ def save_figure(fig, path: Path) -> Path:
     return path
 
 
+def current_spectrum(
+    runs: Mapping[str, Mapping[str, np.ndarray]], frequency_hz: float, title: str, path: Path
+) -> Path:
+    """Welch power spectral density of each run's sensed currents (``samples`` of a stand
+    run: ``t_s``, ``current_left_a``, ``current_right_a``), wingbeat harmonics marked."""
+    from scipy.signal import welch
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    styles = (("tab:blue", 0.9, 3), ("tab:grey", 0.9, 2))  # the first run drawn on top
+    for (label, samples), (colour, width, order) in zip(runs.items(), styles, strict=False):
+        rate_hz = 1.0 / float(np.median(np.diff(samples["t_s"])))
+        for ax, side in zip(axes, ("left", "right"), strict=True):
+            current = samples[f"current_{side}_a"]
+            f, psd = welch(current - current.mean(), fs=rate_hz, nperseg=min(4096, len(current)))
+            ax.loglog(f[1:], psd[1:], color=colour, lw=width, label=label, zorder=order)
+    for ax, side in zip(axes, ("left", "right"), strict=True):
+        for k in range(1, int(0.5 * rate_hz / frequency_hz) + 1):
+            ax.axvline(k * frequency_hz, color="k", lw=0.3, alpha=0.25, zorder=1)
+        ax.set_ylabel(f"{side} motor PSD (A²/Hz)")
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_title(title)
+    axes[1].set_xlabel("frequency (Hz); wingbeat harmonics marked")
+    return save_figure(fig, path)
+
+
 def stand_wingbeat(trace: Mapping[str, np.ndarray], title: str, path: Path) -> Path:
     """Both sensed bus currents, drive voltages and stroke angles over one wingbeat."""
     phase = trace["phase"]

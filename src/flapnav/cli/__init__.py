@@ -88,9 +88,9 @@ def _cmd_stand(args: argparse.Namespace) -> int:
         wall_distance_m=args.wall_distance_m or 0.0,
         frequency_hz=args.frequency_hz,
     )
-    result = stand(config, args.out, params, seed=args.seed)
+    result = stand(config, args.out, params, seed=args.seed, compare_clean=args.compare_clean)
     print(summary_text(result))
-    print(f"wrote {args.out}/stand.csv, summary.json, stand_wingbeat.png")
+    print(f"wrote {args.out}/stand.csv, summary.json, stand_wingbeat.png, stand_spectrum.png")
     return 0
 
 
@@ -212,7 +212,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="distance from the stroke axis to the wall, m (with --wall-side)",
     )
-    add_out_dir(p, "output folder: stand.csv, summary.json, stand_wingbeat.png")
+    p.add_argument(
+        "--compare-clean",
+        action="store_true",
+        help="also run it with the current's disturbances off and draw both spectra",
+    )
+    add_out_dir(p, "output folder: stand.csv, summary.json, stand_wingbeat.png, stand_spectrum.png")
     _add_params(p)
     p.set_defaults(run=_cmd_stand)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -16,8 +17,32 @@ from flapnav.rundir import claim_output_dir
 from flapnav.sim.rig import STAND_COLUMNS, StandConfig, StandResult, run_stand
 
 
-def write_stand(result: StandResult, out_dir: Path) -> list[Path]:
-    """``stand.csv`` (one row per wingbeat), ``summary.json`` and the wingbeat figure."""
+def current_drift(result: StandResult) -> dict[str, float | None]:
+    """Per motor, over the settled wingbeats: the cycle-mean current's drift (a line fitted
+    through them, its change from first to last, A; the winding warming) and its
+    wingbeat-to-wingbeat scatter about that line (relative standard deviation)."""
+    settled = result.rows[result.rows[:, 0] >= result.config.settle()]
+    out: dict[str, float | None] = {}
+    for k, side in ((3, "left"), (4, "right")):
+        if len(settled) < 3:
+            out[f"drift_{side}_a"] = out[f"scatter_{side}"] = None
+            continue
+        beat, current = settled[:, 0], settled[:, k]
+        slope, offset = np.polyfit(beat, current, 1)
+        out[f"drift_{side}_a"] = float(slope * (beat[-1] - beat[0]))
+        out[f"scatter_{side}"] = float(np.std(current - (slope * beat + offset)) / current.mean())
+    return out
+
+
+def write_stand(
+    result: StandResult,
+    out_dir: Path,
+    clean: StandResult | None = None,
+    flap_frequency_hz: float = RobotParams().sim.flap_frequency_hz,
+) -> list[Path]:
+    """``stand.csv`` (one row per wingbeat), ``summary.json``, the wingbeat figure and the
+    sensed currents' spectrum (``clean``: the same run without the current's disturbances,
+    drawn beside it)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_path = out_dir / "stand.csv"
     tmp = csv_path.with_suffix(".csv.tmp")
@@ -37,6 +62,7 @@ def write_stand(result: StandResult, out_dir: Path) -> list[Path]:
         "wingbeats": config.wingbeats,
         "wingbeats_run": len(result.rows),
         "settle_wingbeats": config.settle(),
+        **current_drift(result),
         "status": "interrupted" if result.interrupted else "complete",
     }
     where = (
@@ -54,22 +80,44 @@ def write_stand(result: StandResult, out_dir: Path) -> list[Path]:
                 out_dir / "stand_wingbeat.png",
             )
         )
+    if len(result.samples.get("t_s", ())) > 64:
+        runs = {"disturbances on": result.samples}
+        if clean is not None:
+            runs["disturbances off"] = clean.samples
+        written.append(
+            plots.current_spectrum(
+                runs,
+                config.frequency_hz or flap_frequency_hz,
+                f"Sensed current: {config.voltage_v:g} V, {where}{wall}",
+                out_dir / "stand_spectrum.png",
+            )
+        )
     write_json_atomic(out_dir / "summary.json", summary)  # last: its presence means complete
     return [*written, out_dir / "summary.json"]
 
 
 def stand(
-    config: StandConfig, out_dir: Path, params: RobotParams | None = None, seed: int = 0
+    config: StandConfig,
+    out_dir: Path,
+    params: RobotParams | None = None,
+    seed: int = 0,
+    compare_clean: bool = False,
 ) -> StandResult:
-    """Run the stand experiment and write its folder (inputs checked first). Stopped by a
-    signal, the folder holds the wingbeats finished until then (``status`` ``interrupted``)
-    and the stop goes on."""
+    """Run the stand experiment and write its folder (inputs checked first); with
+    ``compare_clean`` also the same run with the current's disturbances off, for the
+    spectrum figure. Stopped by a signal, the folder holds the wingbeats finished until then
+    (``status`` ``interrupted``) and the stop goes on."""
     params = check_params(params or RobotParams(), "stand(params)")
     check_stand_config(config, params, "stand")
     check_seed(seed, "stand")
     out_dir = claim_output_dir(out_dir, "stand")
     result = run_stand(config, params, rng=np.random.default_rng(seed))
-    write_stand(result, out_dir)
+    clean = None
+    if compare_clean and not result.interrupted:
+        quiet = replace(params, terms=replace(params.terms, disturbances=False))
+        clean = run_stand(config, quiet, rng=np.random.default_rng(seed))
+        result.interrupted = clean.interrupted
+    write_stand(result, out_dir, clean, params.sim.flap_frequency_hz)
     if result.interrupted:
         raise KeyboardInterrupt("stand run stopped")
     return result

@@ -80,6 +80,8 @@ class StandResult:
     summary: dict[str, float]
     trace: dict[str, np.ndarray] = field(default_factory=dict)
     interrupted: bool = False  # stopped by a signal: the wingbeats finished until then
+    # every onboard tick's sensed currents: t_s, current_left_a, current_right_a
+    samples: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def wall_box(side: str, distance_m: float, height_m: float) -> ExtraBox:
@@ -210,4 +212,5 @@ def run_stand(
     last = beat == wingbeats - 1
     trace = {name: values[last] for name, values in columns.items()}
     trace["phase"] = (trace["t_s"] * frequency) % 1.0
-    return StandResult(config, table, summary, trace, interrupted)
+    samples = {name: columns[name] for name in ("t_s", "current_left_a", "current_right_a")}
+    return StandResult(config, table, summary, trace, interrupted, samples)
