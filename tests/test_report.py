@@ -55,7 +55,7 @@ def test_a_stand_folder_gets_its_own_page(tmp_path: Path) -> None:
     assert main(["report", str(out)]) == 0
     page = (out / "report.html").read_text(encoding="utf-8")
     assert "flapnav stand" in page and "sweep" not in page and "None" not in page
-    assert len(_embedded_images(page)) == 1
+    assert len(_embedded_images(page)) == 2  # the wingbeat and the spectrum
 
 
 def test_sweep_report_has_the_summary_and_the_trials(tmp_path: Path) -> None:
