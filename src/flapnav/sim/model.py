@@ -141,52 +141,103 @@ def _world_geoms(
         )
 
 
-def _landing_gear(torso: ET.Element, params: RobotParams) -> None:
-    """The ring under the torso: one cylinder (the ring's convex hull) collides, capsules show.
+RING_TUBE_SIDES = 8  # polygon of the drawn ring's tube cross-section
+STRUT_SIDES = 6  # polygon of a drawn strut's cross-section
 
-    A single convex geom keeps collision detection cheap every step; against the floor, steps
-    and walls it touches where the ring would.
+
+def _tube_mesh(
+    path_m: np.ndarray, radius_m: float, sides: int, closed: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and outward triangles of a polygonal tube of ``radius_m`` along ``path_m``
+    (points, n × 3): a closed loop (``closed``), else a straight run with flat end caps."""
+    n = len(path_m)
+    if closed:
+        tangents = np.roll(path_m, -1, axis=0) - np.roll(path_m, 1, axis=0)
+    else:
+        tangents = np.repeat([path_m[-1] - path_m[0]], n, axis=0)
+    tangents /= np.linalg.norm(tangents, axis=1, keepdims=True)
+    helper = np.where(abs(tangents[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    u = np.cross(tangents, helper)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    v = np.cross(tangents, u)
+    phi = 2.0 * np.pi * np.arange(sides) / sides
+    ring = np.cos(phi)[None, :, None] * u[:, None, :] + np.sin(phi)[None, :, None] * v[:, None, :]
+    vertices = (path_m[:, None, :] + radius_m * ring).reshape(-1, 3)
+    faces = []
+    for i in range(n if closed else n - 1):
+        i2 = (i + 1) % n
+        for j in range(sides):
+            j2 = (j + 1) % sides
+            a, b, c, d = i * sides + j, i * sides + j2, i2 * sides + j2, i2 * sides + j
+            faces += [(a, b, c), (a, c, d)]
+    if not closed:  # end caps: the first ring faces back, the last forward
+        for j in range(1, sides - 1):
+            faces.append((0, j + 1, j))
+            last = (n - 1) * sides
+            faces.append((last, last + j, last + j + 1))
+    return vertices, np.array(faces)
+
+
+def landing_gear_mesh(params: RobotParams) -> tuple[np.ndarray, np.ndarray]:
+    """The drawn landing gear in the torso frame: the ring (a polygonal torus of
+    ``landing_ring_segments`` sides) and its struts, as one closed triangle mesh (m, indices).
+
+    One visual geom in place of a capsule per segment and strut: every geom costs MuJoCo
+    kinematics and broad-phase work each step, even one that never collides.
     """
     body = params.body
     radius = 0.5 * body.landing_ring_diameter_m
     z = body.landing_ring_height_m
+    tube = body.landing_ring_tube_radius_m
+    theta = 2.0 * np.pi * np.arange(body.landing_ring_segments) / body.landing_ring_segments
+    loop = np.column_stack((radius * np.cos(theta), radius * np.sin(theta), np.full_like(theta, z)))
+    parts = [_tube_mesh(loop, tube, RING_TUBE_SIDES, closed=True)]
+    bottom = body.torso_center_m[2] - body.torso_half_size_m[2]
+    for k in range(body.landing_strut_count):
+        angle = 2 * math.pi * (k + 0.5) / body.landing_strut_count
+        run = np.array(
+            [(0.0, 0.0, bottom), (radius * math.cos(angle), radius * math.sin(angle), z)]
+        )
+        parts.append(_tube_mesh(run, 0.6 * tube, STRUT_SIDES, closed=False))
+    vertices, faces, offset = [], [], 0
+    for v, f in parts:
+        vertices.append(v)
+        faces.append(f + offset)
+        offset += len(v)
+    return np.concatenate(vertices), np.concatenate(faces)
+
+
+def _landing_gear(torso: ET.Element, asset: ET.Element, params: RobotParams) -> None:
+    """The ring under the torso: one cylinder (the ring's convex hull) collides, a mesh shows.
+
+    A single convex geom keeps collision detection cheap every step; against the floor, steps
+    and walls it touches where the ring would. The drawn ring and struts are one mesh
+    (:func:`landing_gear_mesh`).
+    """
+    body = params.body
+    radius = 0.5 * body.landing_ring_diameter_m
     tube = body.landing_ring_tube_radius_m
     ET.SubElement(
         torso,
         "geom",
         name="gear",
         type="cylinder",
-        pos=_fmt((0.0, 0.0, z)),
+        pos=_fmt((0.0, 0.0, body.landing_ring_height_m)),
         size=_fmt((radius + tube, tube)),
         rgba="0 0 0 0",
         **{"class": "gear"},
     )
-    n = body.landing_ring_segments
-    points = [
-        (radius * math.cos(2 * math.pi * k / n), radius * math.sin(2 * math.pi * k / n), z)
-        for k in range(n + 1)
-    ]
-    for k in range(n):
-        ET.SubElement(
-            torso,
-            "geom",
-            type="capsule",
-            fromto=_fmt(points[k] + points[k + 1]),
-            size=f"{tube:.6g}",
-            **{"class": "visual"},
-        )
-    bottom = body.torso_center_m[2] - body.torso_half_size_m[2]
-    for k in range(body.landing_strut_count):
-        angle = 2 * math.pi * (k + 0.5) / body.landing_strut_count
-        foot = (radius * math.cos(angle), radius * math.sin(angle), z)
-        ET.SubElement(
-            torso,
-            "geom",
-            type="capsule",
-            fromto=_fmt((0.0, 0.0, bottom, *foot)),
-            size=f"{0.6 * tube:.6g}",
-            **{"class": "visual"},
-        )
+    vertices, faces = landing_gear_mesh(params)
+    ET.SubElement(
+        asset,
+        "mesh",
+        name="landing_gear",
+        vertex=_fmt(vertices.ravel()),
+        face=" ".join(map(str, faces.ravel())),
+    )
+    ET.SubElement(
+        torso, "geom", name="landing_gear", type="mesh", mesh="landing_gear", **{"class": "visual"}
+    )
 
 
 def _wing(torso: ET.Element, params: RobotParams, side: str) -> None:
@@ -352,7 +403,7 @@ def build_mjcf(
         **{"class": "torso"},
     )
     ET.SubElement(torso, "site", name="imu", pos="0 0 0", size="0.002")
-    _landing_gear(torso, params)
+    _landing_gear(torso, asset, params)
     for side in SIDES:
         _wing(torso, params, side)
 
