@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import flapnav
-from flapnav.argtypes import drive_voltage_v, duration_s, in_range, seed
+from flapnav.argtypes import drive_voltage_v, duration_s, in_range, positive, seed
 from flapnav.benchmark.cli import add_benchmark_parsers
 from flapnav.cli.calibrate import add_calibrate_parser
 from flapnav.cli.perceive import add_sense_parser, add_strikes_parser
@@ -162,15 +162,22 @@ def _cmd_fly(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from flapnav.experiments.bench import run_bench, run_sweep_throughput
+    from flapnav.experiments.bench import LONG_SWEEP_WORLD, run_bench, run_sweep_throughput
     from flapnav.params import load_params
 
     params = load_params(args.params)
     result = run_bench(args.world, args.seconds, args.repeats, params, seed=args.seed)
     report = result.as_dict()
     if args.sweep_trials != 0:
-        sweep = run_sweep_throughput(args.world, args.sweep_trials or None, seed=args.seed)
-        report |= sweep.as_dict()
+        common = {
+            "trials": args.sweep_trials or None,
+            "seed": args.seed,
+            "workers": args.sweep_workers,
+            "params": params,
+        }
+        short = run_sweep_throughput(args.world, hover_s=2.0, **common)
+        long = run_sweep_throughput(LONG_SWEEP_WORLD, hover_s=None, **common)
+        report |= short.as_dict("sweep_") | long.as_dict("sweep_long_")
     print(json.dumps(report, indent=2))
     return 0
 
@@ -252,13 +259,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--seconds", type=in_range(float, 0.0, 600.0, "s"), default=10.0, help="simulated time, s"
     )
     p.add_argument(
-        "--repeats", type=in_range(int, 0, 100), default=3, help="timed runs (the best counts)"
+        "--repeats", type=in_range(int, 0, 100), default=3, help="timed runs (the median counts)"
     )
     p.add_argument(
         "--sweep-trials",
         type=in_range(int, -1, 1000),
         default=None,
-        help="trials of the sweep-throughput run (default 4 per core; 0 skips it)",
+        help="trials of each sweep-throughput run (default 4 per worker; 0 skips them)",
+    )
+    p.add_argument(
+        "--sweep-workers",
+        type=positive(int),
+        default=None,
+        help="workers of the sweep-throughput runs, against one (default: all cores)",
     )
     _add_params(p)
     p.set_defaults(run=_cmd_bench)

@@ -6,13 +6,18 @@ started 0.3 m above the floor with gravity switched off, so that open loop (no c
 it neither falls nor lands, as in flight — the flapping wings, their joint limits, the free
 body and the aerodynamics are live, no contacts.
 (a) bare: set the motor voltages and ``mj_step(m, d, nstep)`` per onboard tick, nothing
-else; (b) plant: ``Plant.step`` (aerodynamics with ground effect in the compiled callback,
+else; the same with MuJoCo's contacts disabled (``mjDSBL_CONTACT``: no collision detection,
+no contact forces) and with every constraint disabled (``mjDSBL_CONSTRAINT``: the wing
+pitch stops and stroke limits too), which split the bare step into collision, joint limits
+and the rest; (b) plant: ``Plant.step`` (aerodynamics with ground effect in the compiled callback,
 ground ray casts, motor currents, ADC, IMU, motion capture, contact bookkeeping) plus
 writing every tick's sensor and truth row to a Parquet log. Timings are medians over
 repeats, wall clock, one process (one core). (c) closed loop: a real hover flight (gravity
 on, take-off, hover, landing) with the flight software and the log, as `flapnav fly` runs it.
-(d) sweep throughput: the same randomised sweep of sensing hovers on one worker and on all
-cores (:func:`run_sweep_throughput`), flights per minute and the speed-up.
+(d) sweep throughput: the same randomised sweep on one worker and on all cores
+(:func:`run_sweep_throughput`), for short trials (sensing hovers of 2 s) and long ones (the
+corridor's route, about 20 s of flight): flights per minute, the speed-up and the
+real-time factors.
 """
 
 from __future__ import annotations
@@ -37,12 +42,19 @@ BENCH_VOLTAGE_V = 9.0
 BENCH_ALTITUDE_M = 0.3
 
 
+CONTACTS_OFF = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+CONSTRAINTS_OFF = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+LONG_SWEEP_WORLD = "corridor"  # the long trials: this world's route
+
+
 @dataclass(frozen=True)
 class BenchResult:
     world: str
     simulated_s: float
     physics_rate_hz: float
     bare_us_per_step: float
+    contacts_off_us_per_step: float
+    constraints_off_us_per_step: float
     plant_us_per_step: float
     closed_loop_us_per_step: float
 
@@ -60,6 +72,14 @@ class BenchResult:
             "physics_rate_hz": self.physics_rate_hz,
             "bare_us_per_step": self.bare_us_per_step,
             "bare_real_time_factor": self.real_time_factor(self.bare_us_per_step),
+            "contacts_off_us_per_step": self.contacts_off_us_per_step,
+            "contacts_off_real_time_factor": self.real_time_factor(self.contacts_off_us_per_step),
+            "bare_over_contacts_off": self.bare_us_per_step / self.contacts_off_us_per_step,
+            "constraints_off_us_per_step": self.constraints_off_us_per_step,
+            "constraints_off_real_time_factor": self.real_time_factor(
+                self.constraints_off_us_per_step
+            ),
+            "bare_over_constraints_off": self.bare_us_per_step / self.constraints_off_us_per_step,
             "plant_us_per_step": self.plant_us_per_step,
             "plant_real_time_factor": self.real_time_factor(self.plant_us_per_step),
             "plant_over_bare": self.ratio,
@@ -75,10 +95,13 @@ def _voltages(params: RobotParams, ticks: int, tick_dt_s: float) -> np.ndarray:
     return np.array([wing_voltages(k * tick_dt_s, f, kinematics) for k in range(ticks)])
 
 
-def _bare(xml: str, volts: np.ndarray, nstep: int) -> float:
+def _bare(xml: str, volts: np.ndarray, nstep: int, disable: int = 0) -> float:
+    """Seconds to step the model through ``volts`` with MuJoCo alone, ``disable`` its
+    ``mjtDisableBit`` flags."""
     if mujoco.get_mjcb_passive() is not None:
         raise RuntimeError("a passive callback is installed; bare stepping would not be bare")
     model = mujoco.MjModel.from_xml_string(xml)
+    model.opt.disableflags |= disable
     data = mujoco.MjData(model)
     data.qpos[2] += BENCH_ALTITUDE_M
     ctrl = data.ctrl
@@ -132,19 +155,22 @@ def run_bench(
     ticks = round(simulated_s / tick_dt)
     volts = _voltages(params, ticks, tick_dt)
     steps = ticks * nstep
-    bare, plant, closed = [], [], []
+    bare, contacts_off, constraints_off, plant, closed = [], [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         _plant(world, params, volts[:200], Path(tmp), seed)  # warm-up: compile and caches
         _closed_loop(world, flying, 0.5, Path(tmp), seed)
-        for _ in range(repeats):
+        for _ in range(repeats):  # interleaved, so that a busy spell hits every measurement
             bare.append(_bare(xml, volts, nstep))
+            contacts_off.append(_bare(xml, volts, nstep, CONTACTS_OFF))
+            constraints_off.append(_bare(xml, volts, nstep, CONSTRAINTS_OFF))
             plant.append(_plant(world, params, volts, Path(tmp), seed))
             closed.append(_closed_loop(world, flying, simulated_s, Path(tmp), seed))
+    per_step = [1e6 * float(np.median(t)) / steps for t in (bare, contacts_off, constraints_off)]
     return BenchResult(
         world_name,
         simulated_s,
         1.0 / params.sim.physics_dt_s,
-        1e6 * float(np.median(bare)) / steps,
+        *per_step,
         1e6 * float(np.median(plant)) / steps,
         float(np.median(closed)),
     )
@@ -152,49 +178,71 @@ def run_bench(
 
 @dataclass(frozen=True)
 class SweepThroughput:
-    """A sweep's flights per minute on one worker and on ``workers`` workers."""
+    """A sweep's flights per minute on one worker and on ``workers`` workers, warm."""
 
     world: str
     trials: int
     workers: int
-    hover_s: float
+    hover_s: float | None  # None: the world's route
+    pool_start_s: float  # the fork server's one-off start (0 if it was up)
     one_worker_s: float
     all_workers_s: float
+    flight_time_s: float  # simulated, summed over the trials (the same on both runs)
 
     @property
     def speedup(self) -> float:
         return self.one_worker_s / self.all_workers_s
 
-    def as_dict(self) -> dict[str, float | int | str]:
-        return {
-            "sweep_world": self.world,
-            "sweep_trials": self.trials,
-            "sweep_hover_s": self.hover_s,
-            "sweep_workers": self.workers,
-            "sweep_one_worker_flights_per_min": 60.0 * self.trials / self.one_worker_s,
-            "sweep_all_workers_flights_per_min": 60.0 * self.trials / self.all_workers_s,
-            "sweep_speedup": self.speedup,
+    def as_dict(self, prefix: str = "sweep_") -> dict[str, float | int | str | None]:
+        """The bench's keys, each named with ``prefix``."""
+        values = {
+            "world": self.world,
+            "trials": self.trials,
+            "hover_s": self.hover_s,
+            "workers": self.workers,
+            "pool_start_s": self.pool_start_s,
+            "mean_flight_time_s": self.flight_time_s / self.trials,
+            "one_worker_flights_per_min": 60.0 * self.trials / self.one_worker_s,
+            "all_workers_flights_per_min": 60.0 * self.trials / self.all_workers_s,
+            "one_worker_real_time_factor": self.flight_time_s / self.one_worker_s,
+            "all_workers_real_time_factor": self.flight_time_s / self.all_workers_s,
+            "speedup": self.speedup,
         }
+        return {prefix + key: value for key, value in values.items()}
 
 
 def run_sweep_throughput(
-    world_name: str = "hover", trials: int | None = None, hover_s: float = 2.0, seed: int = 0
+    world_name: str = "hover",
+    trials: int | None = None,
+    hover_s: float | None = 2.0,
+    seed: int = 0,
+    workers: int | None = None,
+    params: RobotParams | None = None,
 ) -> SweepThroughput:
-    """The same randomised sweep (sensing hovers of ``hover_s``) on one worker and on every
-    core; ``trials`` defaults to four per core. One worker runs the trials in this process
-    (the executor's mode for one), every core through the process pool with its start-up
-    and transfer costs, so the ratio is what the cores buy after those costs."""
+    """The same randomised sweep of sensing flights (hovers of ``hover_s``, or the world's
+    route if None) of robots around ``params`` on one worker and on ``workers`` (default
+    every core); ``trials`` defaults to four per worker.
+
+    Both run warm, as a pool that stays up would: one worker runs the trials in this
+    process (the executor's mode for one), after a warm-up flight here; the pool's workers
+    are forked from the warm fork server, whose one-off start is timed apart
+    (``pool_start_s``). The ratio is then what the cores buy for trials of this length.
+    """
+    import importlib
     import os
 
+    from flapnav.experiments.executor import WARM_UP_MODULE, start_workers
     from flapnav.experiments.sweep import sweep
 
-    workers = os.cpu_count() or 1
+    workers = workers or os.cpu_count() or 1
     trials = trials or 4 * workers
-    times = {}
+    pool_start_s = start_workers()
+    importlib.import_module(WARM_UP_MODULE)  # warms this process (on its first import)
+    times, flight_s = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for k in sorted({1, workers}):
             start = time.perf_counter()
-            sweep(
+            result = sweep(
                 world_name,
                 trials,
                 workers=k,
@@ -202,7 +250,11 @@ def run_sweep_throughput(
                 base_seed=seed,
                 hover_s=hover_s,
                 figures=False,
+                params=params,
                 progress=False,
             )
             times[k] = time.perf_counter() - start
-    return SweepThroughput(world_name, trials, workers, hover_s, times[1], times[workers])
+            flight_s[k] = sum((t.metrics or {}).get("flight_time_s", 0.0) for t in result.trials)
+    return SweepThroughput(
+        world_name, trials, workers, hover_s, pool_start_s, times[1], times[workers], flight_s[1]
+    )

@@ -7,17 +7,24 @@ position (:func:`task_seeds`, NumPy ``SeedSequence.spawn``), as the keyword argu
 workers or on the order in which tasks finish.
 
 ``workers`` defaults to ``os.cpu_count()``; with one worker (or one task) everything runs
-in this process, which is also the way to debug a task. Workers are started with the
-``spawn`` method (no inherited threads, MuJoCo callbacks or open files). The first failing
-task cancels the rest and its exception is raised again here, naming the task. A stop
-request (``KeyboardInterrupt``, here or in a worker) cancels the rest, asks the running
-workers to stop, waits for them, and is raised again.
+in this process, which is also the way to debug a task. The pool's workers stay up for all
+the tasks of a call and start warm (:func:`worker_context`): they are forked from a fork
+server, a fresh process started once per calling process (no inherited threads, MuJoCo
+callbacks or open files), which has imported flapnav and compiled its kernels once. The
+first failing task cancels the rest and its exception is raised again here, naming the task.
+A stop request (``KeyboardInterrupt``, here or in a worker) cancels the rest, asks the
+running workers to stop, waits for them, and is raised again.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import multiprocessing.context
+import multiprocessing.forkserver
 import os
+import sys
+import threading
+import time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
@@ -46,6 +53,48 @@ def task_seeds(base_seed: int, count: int) -> list[int]:
     """``count`` independent 63-bit seeds derived from ``base_seed`` (stable across runs)."""
     children = np.random.SeedSequence(base_seed).spawn(count)
     return [int(c.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1)) for c in children]
+
+
+WARM_UP_MODULE = "flapnav.experiments.warmup"  # what the fork server imports, see its docstring
+_SERVER_LOCK = threading.Lock()
+
+
+def worker_context() -> multiprocessing.context.BaseContext:
+    """The start method of every worker process: the warm fork server where the platform has
+    one (Linux, macOS), else ``spawn``.
+
+    The server is started on first use (and again should it have died). With this process's
+    import path, so that a worker runs the same flapnav as its parent, it imports ``__main__``
+    (as ``spawn`` would in each worker) and :mod:`flapnav.experiments.warmup`, which compiles
+    what numba cannot cache on disk (the plant tick and the aerodynamics callback: about 3 s
+    per process). A forked worker then starts in milliseconds instead of re-importing and
+    re-compiling (about 6 s per process here).
+    """
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    with _SERVER_LOCK:
+        multiprocessing.forkserver.set_forkserver_preload(["__main__", WARM_UP_MODULE])
+        previous = os.environ.get("PYTHONPATH")
+        os.environ["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
+        try:
+            multiprocessing.forkserver.ensure_running()  # a no-op while it runs
+        finally:
+            if previous is None:
+                del os.environ["PYTHONPATH"]
+            else:
+                os.environ["PYTHONPATH"] = previous
+    return multiprocessing.get_context("forkserver")
+
+
+def start_workers() -> float:
+    """Start the fork server and wait until it is warm; the seconds that took (0 if it was up).
+
+    Pools start it by themselves; call this to keep its one-off cost out of a measurement.
+    """
+    start = time.perf_counter()
+    with ProcessPoolExecutor(1, mp_context=worker_context()) as pool:
+        pool.submit(os.getpid).result()
+    return time.perf_counter() - start
 
 
 def stop_workers() -> None:
@@ -111,8 +160,7 @@ def run_tasks(
                     raise TaskError(f"task {task.label or k} failed: {err}") from err
                 bar.advance(tick)
             return results
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=context) as pool:
+        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=worker_context()) as pool:
             futures: dict[Future, int] = {
                 pool.submit(_call, t.fn, t.args, _kwargs(t, seeds[k], seed_arg)): k
                 for k, t in enumerate(tasks)

@@ -30,7 +30,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 import flapnav
 from flapnav.config import ConfigError
-from flapnav.experiments.executor import Task, TaskError, run_tasks, task_seeds
+from flapnav.experiments.executor import Task, TaskError, run_tasks, task_seeds, worker_context
 from flapnav.experiments.flight import FlightOptions, Status, fly
 from flapnav.logs import read_json_if_any, write_json_atomic
 from flapnav.params import RobotParams
@@ -212,10 +212,8 @@ def _quiet_trial(trial_fn: TrialFn, spec: TrialSpec) -> None:
 
 
 def _isolated(trial_fn: TrialFn, spec: TrialSpec) -> dict[str, Any]:
-    """Run one trial in a fresh process of its own; its death is then its own failure."""
-    process = multiprocessing.get_context("spawn").Process(
-        target=_quiet_trial, args=(trial_fn, spec), name=spec.name
-    )
+    """Run one trial in a process of its own; its death is then its own failure."""
+    process = worker_context().Process(target=_quiet_trial, args=(trial_fn, spec), name=spec.name)
     process.start()
     try:
         process.join()
