@@ -174,6 +174,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             "seed": args.seed,
             "workers": args.sweep_workers,
             "params": params,
+            "repeats": args.sweep_repeats,
         }
         short = run_sweep_throughput(args.world, hover_s=2.0, **common)
         long = run_sweep_throughput(LONG_SWEEP_WORLD, hover_s=None, **common)
@@ -272,6 +273,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=positive(int),
         default=None,
         help="workers of the sweep-throughput runs, against one (default: all cores)",
+    )
+    p.add_argument(
+        "--sweep-repeats",
+        type=in_range(int, 0, 100),
+        default=1,
+        help="alternating runs of each sweep measurement (the median counts)",
     )
     _add_params(p)
     p.set_defaults(run=_cmd_bench)

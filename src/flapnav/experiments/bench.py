@@ -218,10 +218,12 @@ def run_sweep_throughput(
     seed: int = 0,
     workers: int | None = None,
     params: RobotParams | None = None,
+    repeats: int = 1,
 ) -> SweepThroughput:
     """The same randomised sweep of sensing flights (hovers of ``hover_s``, or the world's
     route if None) of robots around ``params`` on one worker and on ``workers`` (default
-    every core); ``trials`` defaults to four per worker.
+    every core); ``trials`` defaults to four per worker. With ``repeats`` > 1 the two runs
+    alternate (which goes first swaps each repeat) and the median times count.
 
     Both run warm, as a pool that stays up would: one worker runs the trials in this
     process (the executor's mode for one), after a warm-up flight here; the pool's workers
@@ -238,23 +240,23 @@ def run_sweep_throughput(
     trials = trials or 4 * workers
     pool_start_s = start_workers()
     importlib.import_module(WARM_UP_MODULE)  # warms this process (on its first import)
-    times, flight_s = {}, {}
+    times: dict[int, list[float]] = {1: [], workers: []}
     with tempfile.TemporaryDirectory() as tmp:
-        for k in sorted({1, workers}):
-            start = time.perf_counter()
-            result = sweep(
-                world_name,
-                trials,
-                workers=k,
-                out_dir=Path(tmp) / f"w{k}",
-                base_seed=seed,
-                hover_s=hover_s,
-                figures=False,
-                params=params,
-                progress=False,
-            )
-            times[k] = time.perf_counter() - start
-            flight_s[k] = sum((t.metrics or {}).get("flight_time_s", 0.0) for t in result.trials)
-    return SweepThroughput(
-        world_name, trials, workers, hover_s, pool_start_s, times[1], times[workers], flight_s[1]
-    )
+        for repeat in range(repeats):
+            for k in sorted({1, workers}, reverse=repeat % 2 == 1):
+                start = time.perf_counter()
+                result = sweep(
+                    world_name,
+                    trials,
+                    workers=k,
+                    out_dir=Path(tmp) / f"w{k}-{repeat}",
+                    base_seed=seed,
+                    hover_s=hover_s,
+                    figures=False,
+                    params=params,
+                    progress=False,
+                )
+                times[k].append(time.perf_counter() - start)
+    flight_s = sum((t.metrics or {}).get("flight_time_s", 0.0) for t in result.trials)
+    one, all_ = (float(np.median(times[k])) for k in (1, workers))
+    return SweepThroughput(world_name, trials, workers, hover_s, pool_start_s, one, all_, flight_s)

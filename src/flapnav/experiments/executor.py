@@ -68,7 +68,8 @@ def worker_context() -> multiprocessing.context.BaseContext:
     (as ``spawn`` would in each worker) and :mod:`flapnav.experiments.warmup`, which compiles
     what numba cannot cache on disk (the plant tick and the aerodynamics callback: about 3 s
     per process). A forked worker then starts in milliseconds instead of re-importing and
-    re-compiling (about 6 s per process here).
+    re-compiling (about 6 s per process here). Workers inherit the server's environment
+    variables: this process's as they were when the server started.
     """
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
@@ -87,7 +88,8 @@ def worker_context() -> multiprocessing.context.BaseContext:
 
 
 def start_workers() -> float:
-    """Start the fork server and wait until it is warm; the seconds that took (0 if it was up).
+    """Start the fork server and wait until a worker forked from it answers; the seconds
+    that took (a few hundredths if the server was up already).
 
     Pools start it by themselves; call this to keep its one-off cost out of a measurement.
     """
