@@ -79,11 +79,11 @@ def test_strike_battery_all_six_directions() -> None:
         f"strike battery: {len(struck)} of {len(results)} struck, {len(detected)} detected, "
         f"{len(right)} with the right direction, {len(sweep)} with the right sweep"
     )
-    # the hand-set detector on the realistic current: about 70 % detected, 60 % right
-    # (98 % is the fitted perception's target)
+    # the fitted classifier on the mounted robot: about 80 % of strikes detected (grazes of
+    # 1-2 ms a wingbeat are missed), each detected one with its direction
     assert len(struck) >= 0.8 * len(results)
-    assert len(detected) >= 0.6 * len(struck)
-    assert len(right) >= 0.5 * len(struck)
+    assert len(detected) >= 0.7 * len(struck)
+    assert len(right) >= len(detected) - 1
     assert len(sweep) >= len(right)
 
 

@@ -50,7 +50,7 @@ def test_online_events_are_what_the_stand_should_give(runs) -> None:
 def test_sense_on_csv_equals_online(runs, tmp_path: Path) -> None:
     for k, r in enumerate(runs):
         path = write_csv(tmp_path / f"run{k}.csv", r.rows)
-        result = sense(path, tmp_path / f"out{k}")
+        result = sense(path, tmp_path / f"out{k}", mounted=True)  # stand recordings
         online = [event_json(e) for e in r.events]
         assert [event_json(e) for e in result.events] == online
         assert json.loads((tmp_path / f"out{k}" / "events.json").read_text()) == online
@@ -65,7 +65,7 @@ def test_sense_on_a_flight_log_equals_online(runs, tmp_path: Path) -> None:
     with LogWriter(path, columns) as log:
         for row in r.rows:
             log.append(np.append(row, 0.05))
-    result = sense(path, tmp_path / "out")
+    result = sense(path, tmp_path / "out", mounted=True)
     assert [event_json(e) for e in result.events] == [event_json(e) for e in r.events]
 
 
@@ -73,7 +73,7 @@ def test_sense_on_a_non_uniform_recording(runs, tmp_path: Path) -> None:
     r = runs[0]
     keep = np.ones(len(r.rows), dtype=bool)
     keep[3::5] = False  # every fifth sample lost: 0.5 and 1 ms intervals
-    result = sense(write_csv(tmp_path / "nu.csv", r.rows, keep), tmp_path / "out")
+    result = sense(write_csv(tmp_path / "nu.csv", r.rows, keep), tmp_path / "out", mounted=True)
     online = r.events
     assert [e.direction for e in result.events] == [e.direction for e in online]
     assert abs(result.events[0].t_s - online[0].t_s) < 0.005
@@ -82,7 +82,7 @@ def test_sense_on_a_non_uniform_recording(runs, tmp_path: Path) -> None:
 def test_sense_command(runs, tmp_path: Path, capsys) -> None:
     path = write_csv(tmp_path / "run.csv", runs[2].rows)
     out = tmp_path / "out"
-    assert main(["sense", str(path), "--out", str(out)]) == 0
+    assert main(["sense", str(path), "--out", str(out), "--mounted"]) == 0
     assert "collision" in capsys.readouterr().out
     events = json.loads((out / "events.json").read_text())
     assert events[0]["kind"] == "collision" and events[0]["direction"] == "back"

@@ -198,8 +198,10 @@ def sense(
     *,
     ground_calibration: GroundCalibration | str | Path | None = None,
     wall_bounds: WallBounds | str | Path | None = None,
+    mounted: bool = False,
 ) -> SenseResult:
-    """``flapnav sense``: perception on a recorded CSV or a flight's ``log.parquet``."""
+    """``flapnav sense``: perception on a recorded CSV or a flight's ``log.parquet``
+    (``mounted``: recorded on a test stand)."""
     from flapnav.experiments.sense import sense as run
     from flapnav.flight.calibration import GroundCalibration, WallBounds
 
@@ -207,7 +209,7 @@ def sense(
         ground_calibration = GroundCalibration.load(ground_calibration)
     if isinstance(wall_bounds, (str, Path)):
         wall_bounds = WallBounds.load(wall_bounds)
-    return run(path, out_dir, ground=ground_calibration, bounds=wall_bounds)
+    return run(path, out_dir, ground=ground_calibration, bounds=wall_bounds, mounted=mounted)
 
 
 def strikes(

@@ -63,7 +63,8 @@ class BodyParams:
     # Collision shape of the torso: a box around the electronics and gearboxes.
     torso_half_size_m: Vec3 = (0.012, 0.010, 0.014)
     torso_center_m: Vec3 = (0.0, 0.0, -0.002)
-    # Landing gear: a ring under the torso (paper: 12 cm), made of capsule segments.
+    # Landing gear: a ring under the torso (paper: 12 cm); it collides as one cylinder, its
+    # convex hull, and is drawn as a polygonal torus of landing_ring_segments sides with struts.
     landing_ring_diameter_m: float = 0.12
     landing_ring_height_m: float = -0.020  # ring plane below the body origin
     landing_ring_tube_radius_m: float = 0.0015

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flapnav.argtypes import drive_voltage_v, positive, seed
+from flapnav.argtypes import drive_voltage_v, in_range, positive, seed
 from flapnav.config import ConfigError
 from flapnav.experiments.calibration import (
     CALIBRATION_VOLTAGES_V,
@@ -97,6 +97,27 @@ def _cmd_ground_effect(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_perception(args: argparse.Namespace) -> int:
+    from flapnav.experiments.perception_fit import calibrate_perception
+
+    with marked_if_stopped(args.out, "perception calibration"):
+        model = calibrate_perception(args.out, args.trials, args.held_out, args.workers, args.seed)
+    report = model.report or {}
+    for key, text in (
+        ("struck_detected", "struck wingbeats detected"),
+        ("struck_right", "struck wingbeats classified right"),
+        ("free_flagged", "free wingbeats flagged"),
+    ):
+        r = report[key]
+        low, high = r["ci95"] or (float("nan"), float("nan"))
+        print(
+            f"held out: {text} {100 * r['rate']:.1f} % "
+            f"[{100 * low:.1f}, {100 * high:.1f}] of {r['n']}"
+        )
+    print(f"wrote {args.out}/strike_model.json, perception_report.json, perception_confusion.png")
+    return 0
+
+
 def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``flapnav calibrate ground|wall|flight --out DIR [--workers K] [--seed N]``."""
     p = sub.add_parser(
@@ -126,6 +147,19 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
             "--params", type=Path, help="TOML file overriding robot parameters (see params.py)"
         )
         q.set_defaults(run=run)
+    q = which.add_parser("perception", help="fit the strike classifier on labelled wingbeats")
+    q.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    q.add_argument(
+        "--trials", type=in_range(int, 20, 100_000), default=360, help="stand trials to fit"
+    )
+    q.add_argument(
+        "--held-out", type=in_range(int, 10, 100_000), default=120, help="stand trials to report"
+    )
+    q.add_argument(
+        "--workers", type=positive(int), default=None, help="processes (default: all cores)"
+    )
+    q.add_argument("--seed", type=seed, default=0, help="base random seed (default 0)")
+    q.set_defaults(run=_cmd_perception)
     data = Path(__file__).resolve().parent.parent / "data"
     q = which.add_parser(
         "ground-effect", help="fit the ground-effect factors to their tabulated targets"

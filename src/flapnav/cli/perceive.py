@@ -16,7 +16,7 @@ def _cmd_sense(args: argparse.Namespace) -> int:
     check_output_dir(args.out, "sense")
     ground = GroundCalibration.load(args.ground_calibration) if args.ground_calibration else None
     bounds = WallBounds.load(args.wall_bounds) if args.wall_bounds else None
-    result = sense(args.file, args.out, ground=ground, bounds=bounds)
+    result = sense(args.file, args.out, ground=ground, bounds=bounds, mounted=args.mounted)
     kinds: dict[str, int] = {}
     for event in result.events:
         kinds[event.kind.value] = kinds.get(event.kind.value, 0) + 1
@@ -40,6 +40,11 @@ def add_sense_parser(sub: argparse._SubParsersAction) -> None:
         "--ground-calibration", type=Path, default=None, help="ground_calibration.json to use"
     )
     p.add_argument("--wall-bounds", type=Path, default=None, help="wall_bounds.json to use")
+    p.add_argument(
+        "--mounted",
+        action="store_true",
+        help="recorded on a test stand: strikes judged by the fitted strike classifier",
+    )
     p.set_defaults(run=_cmd_sense)
 
 

@@ -43,12 +43,19 @@ def replay(
     ground: GroundCalibration,
     bounds: WallBounds,
     flight_model: FlightModel | None = None,
+    mounted: bool = False,
 ) -> Perception:
     """A recording fed sample by sample to a recording :class:`Perception` (referenced to
-    the flying robot where the recording says so), as in flight."""
+    the flying robot where the recording says so), as in flight; ``mounted``: recorded on a
+    test stand (:class:`Perception`)."""
     reference = FlightReference(ground, bounds) if recording.has_reference else None
     perception = Perception(
-        ground, bounds, reference=reference, flight_model=flight_model, record=True
+        ground,
+        bounds,
+        reference=reference,
+        flight_model=flight_model,
+        record=True,
+        mounted=mounted,
     )
     update = perception.update
     for row in recording.rows():
@@ -63,12 +70,14 @@ def sense(
     *,
     ground: GroundCalibration | None = None,
     bounds: WallBounds | None = None,
+    mounted: bool = False,
 ) -> SenseResult:
-    """Run perception over the recording at ``path``; write ``out_dir`` (see the module)."""
+    """Run perception over the recording at ``path``; write ``out_dir`` (see the module);
+    ``mounted``: recorded on a test stand (strikes judged by the fitted classifier)."""
     recording = read_recording(path)
     ground = ground or GroundCalibration.default()
     bounds = bounds or WallBounds.default()
-    perception = replay(recording, ground, bounds)
+    perception = replay(recording, ground, bounds, mounted=mounted)
     out = claim_output_dir(out_dir, "sense")
     events = list(perception.events)
     write_json_atomic(out / "events.json", [event_json(e) for e in events])

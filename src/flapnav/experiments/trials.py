@@ -22,6 +22,7 @@ from flapnav.experiments.executor import Task, run_tasks
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.events import ClearanceEstimate, Event
 from flapnav.flight.perception import Perception
+from flapnav.flight.strike_model import FEATURES, FREE
 from flapnav.flight.waveform import WingKinematics, wing_voltages
 from flapnav.frames import SENSOR_COLUMNS, MotorCommand, frame_to_row
 from flapnav.params import RobotParams
@@ -62,6 +63,14 @@ class TrialResult:
     estimate: ClearanceEstimate | None  # the ground detector's last clearance estimate
     skipped_wingbeats: int  # outside the calibrated range
     rows: np.ndarray | None = field(default=None, repr=False)  # SENSOR_COLUMNS per tick
+    # with ``labels``: each judged wingbeat's strike features and its label from the truth
+    features: np.ndarray | None = field(default=None, repr=False)
+    labels: list[str] | None = field(default=None, repr=False)
+
+
+MIN_CONTACT_TICKS = 2
+"""A wingbeat is labelled struck when its wing was on the wall at least this many onboard
+ticks (1 ms, 3 % of a wingbeat): a shorter graze loads the motor by less than the ADC's noise."""
 
 
 def run_stand_trial(
@@ -71,9 +80,12 @@ def run_stand_trial(
     bounds: WallBounds | None = None,
     params: RobotParams | None = None,
     keep_rows: bool = False,
+    labels: bool = False,
     seed: int = 0,
 ) -> TrialResult:
-    """Run one trial; perception sees only the sensor frames."""
+    """Run one trial; perception sees only the sensor frames. ``labels``: judge strikes by
+    the hand-set rules and keep each wingbeat's strike features with its truth label (the
+    trial's wall side if its wing touched, else ``free``), for fitting the classifier."""
     params = params or RobotParams()
     frequency = params.sim.flap_frequency_hz
     kinematics = trial.kinematics or WingKinematics(trial.voltage_v)
@@ -83,12 +95,13 @@ def run_stand_trial(
         wall_side=trial.wall_side,
         wall_distance_m=trial.wall_distance_m,
     )
-    perception = Perception(ground, bounds)
+    perception = Perception(ground, bounds, record=labels, mounted=not labels)
     wind = None
     if trial.wind_from is not None:
         wind = trial.wind_speed_m_s * np.array(WIND_FROM[trial.wind_from])
     contacts = [0, 0]
     rows = []
+    touching: list[tuple[float, bool]] = []  # with labels: (t_s, a wing on the wall) per tick
     with stand_plant(config, params, np.random.default_rng(seed)) as plant:
         ticks = math.ceil(trial.wingbeats / frequency / plant.tick_dt_s)
         c_left, c_right = COL["contact_wing_left"], COL["contact_wing_right"]
@@ -104,6 +117,8 @@ def run_stand_trial(
             frame = plant.step(MotorCommand(vl, vr))
             contacts[0] += plant.row[c_left] > 0.5
             contacts[1] += plant.row[c_right] > 0.5
+            if labels:
+                touching.append((t, plant.row[c_left] > 0.5 or plant.row[c_right] > 0.5))
             perception.update_frame(frame)
             if keep_rows:
                 row = np.empty(len(SENSOR_COLUMNS))
@@ -111,6 +126,7 @@ def run_stand_trial(
                 rows.append(row)
         duration = plant.t_s
     perception.flush()
+    features, names = (_labelled(perception, trial, touching)) if labels else (None, None)
     return TrialResult(
         trial,
         list(perception.events),
@@ -120,7 +136,26 @@ def run_stand_trial(
         perception.ground.estimate,
         perception.skipped_wingbeats,
         np.array(rows) if keep_rows else None,
+        features,
+        names,
     )
+
+
+def _labelled(
+    perception: Perception, trial: StandTrial, touching: list[tuple[float, bool]]
+) -> tuple[np.ndarray, list[str]]:
+    """The judged wingbeats' strike features and truth labels (see :func:`run_stand_trial`)."""
+    t = np.array([x[0] for x in touching])
+    on = np.array([x[1] for x in touching])
+    features, names = [], []
+    for record in perception.history or []:
+        if record.strike_features is None:
+            continue
+        span = (t >= record.stats.left.t_start_s) & (t < record.stats.left.t_end_s)
+        struck = trial.wall_side is not None and int(on[span].sum()) >= MIN_CONTACT_TICKS
+        features.append(record.strike_features)
+        names.append(trial.wall_side if struck else FREE)
+    return np.array(features).reshape(-1, len(FEATURES)), names
 
 
 def run_trials(

@@ -19,6 +19,7 @@ import numpy as np
 from flapnav.flight.calibration import WallBounds
 from flapnav.flight.events import CollisionEvent, Direction
 from flapnav.flight.inflight import FlightModel, features
+from flapnav.flight.strike_model import FREE, StrikeModel, strike_features
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 
 PAIRS = tuple((wing, sweep) for wing in Wing for sweep in HalfStroke)
@@ -199,13 +200,16 @@ class StrikeDetector:
     half rose suddenly (:meth:`_sudden`). Hits in ``confirm_wingbeats`` of the last
     ``window_wingbeats``, at least ``min_span_wingbeats`` apart, confirm an event; the wings
     then raise none until free for ``clear_wingbeats``. Wingbeats with the wings more than
-    ``max_differential_v`` apart twice in a row are not judged."""
+    ``max_differential_v`` apart twice in a row are not judged. With a ``strike_model``, a
+    wingbeat is judged by that fitted classifier instead: the wings and the sweep of the
+    direction it finds most probable."""
 
     def __init__(
         self,
         bounds: WallBounds | None = None,
         *,
         model: FlightModel | None = None,
+        strike_model: StrikeModel | None = None,
         window_wingbeats: int = 40,
         confirm_wingbeats: int = 2,
         min_span_wingbeats: int = 2,
@@ -219,6 +223,8 @@ class StrikeDetector:
         sustained_rise: float = 1.5,
     ) -> None:
         self.bounds = bounds or WallBounds.default()
+        self.strike_model = strike_model
+        self.last_strike_features: np.ndarray | None = None
         self._max_differential = max_differential_v
         self._min_jump = min_jump
         self._sustained_rise = sustained_rise
@@ -262,17 +268,28 @@ class StrikeDetector:
         self._apart = abs(stats.left.amplitude_v - stats.right.amplitude_v) > self._max_differential
         steady_apart = self._apart and was_apart
         in_flight = rates is not None
+        self.last_strike_features = strike_features(stats, rises, self.reference.free_a(stats))
+        fitted = self.strike_model is not None
+        found = None
+        if fitted:
+            label, _ = self.strike_model.classify(self.last_strike_features)
+            found = None if label == FREE else Direction(label)
         for wing in Wing:
             if steady_apart:
                 continue
             fwd, bwd = rises[wing, HalfStroke.FORWARD], rises[wing, HalfStroke.BACKWARD]
             half = HalfStroke.FORWARD if fwd >= bwd else HalfStroke.BACKWARD  # the one that rose
             top = max(fwd, bwd)
-            struck_now = struck_in_flight(rises, wing, recoil=in_flight)
+            if fitted:
+                struck_now = found is not None and wing in found.wings
+                sweep = found.sweep if found is not None else None
+            else:
+                struck_now = struck_in_flight(rises, wing, recoil=in_flight)
+                sweep = self.bounds.half(wing, half).loaded_by
             if struck_now and (not in_flight or self._sudden(wing, half, top)):
                 self._quiet[wing] = 0
                 if not self._active[wing]:  # an episode spends its hits
-                    struck[wing, self.bounds.half(wing, half).loaded_by] = (top, half)
+                    struck[wing, sweep] = (top, half)
             else:
                 self._quiet[wing] += 1
                 if self._active[wing] and self._quiet[wing] >= self._clear:

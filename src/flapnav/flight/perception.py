@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+import numpy as np
+
 from flapnav.flight.body import BodyRates
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.collision import StrikeDetector, strike_like
@@ -21,6 +23,7 @@ from flapnav.flight.ground import GroundDetector
 from flapnav.flight.gust import GustDetector
 from flapnav.flight.inflight import FlightModel
 from flapnav.flight.reference import FlightReference
+from flapnav.flight.strike_model import StrikeModel
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats, WingbeatTracker, WingStats
 from flapnav.frames import SensorFrame
 
@@ -44,6 +47,7 @@ class WingbeatRecord:
     estimate: ClearanceEstimate | None
     rises: dict[tuple[Wing, HalfStroke], float]
     features: tuple[float, ...] | None = None  # the in-flight model's (inflight.FEATURES)
+    strike_features: np.ndarray | None = None  # the strike classifier's (strike_model.FEATURES)
 
 
 class Perception:
@@ -53,7 +57,10 @@ class Perception:
     ranges, a split beyond ``max_split`` or among the first ``settle_wingbeats`` are skipped
     (:attr:`skipped_wingbeats`); those rising beyond ``strike_like_rise`` in a strike's shape
     are kept from the ground detector. ``record=True`` keeps every wingbeat in
-    :attr:`history`. A ``reference`` is fed and used as :meth:`update` says."""
+    :attr:`history`. ``mounted``: the body is held (a test stand), and strikes are judged by the
+    package's fitted strike classifier, which was fitted there (in flight: by the hand-set
+    rules). A ``reference`` is
+    fed and used as :meth:`update` says."""
 
     def __init__(
         self,
@@ -64,6 +71,7 @@ class Perception:
         reference: FlightReference | None = None,
         flight_model: FlightModel | None = None,
         record: bool = False,
+        mounted: bool = False,
         strike_like_rise: float = 0.5,
         range_margin_v: float = 0.25,
         max_split: float = 0.03,
@@ -82,7 +90,11 @@ class Perception:
         self.sensed = False
         self.bias_response = ground.bias_response
         self.ground = GroundDetector(ground)
-        self.strikes = StrikeDetector(bounds, model=flight_model or FlightModel.default())
+        self.strikes = StrikeDetector(
+            bounds,
+            model=flight_model or FlightModel.default(),
+            strike_model=StrikeModel.default() if mounted else None,
+        )
         history_s = touch_lookback_s + CONFIRM_AFTER_IMPACT_S + touch_hold_s
         self.body = BodyRates(history_s=history_s)
         self.gusts = GustDetector(bounds)
@@ -220,6 +232,7 @@ class Perception:
                     self.ground.estimate,
                     dict(self.strikes.last_rises),
                     self.strikes.last_features,
+                    self.strikes.last_strike_features,
                 )
             )
         self.events += events
