@@ -13,6 +13,7 @@ per-wingbeat rates with Wilson 95 % intervals and the confusion matrix.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -173,9 +174,7 @@ def calibrate_perception(
     )
     model = fit_strike_model(x_fit, y_fit, source)
     report = held_out_report(model, x_out, y_out)
-    model = StrikeModel(
-        model.mean, model.scale, model.coefficients, model.intercepts, source, report
-    )
+    model = replace(model, report=report)
     confusion_figure(report, out_dir / "perception_confusion.png")
     write_json_atomic(out_dir / "perception_report.json", {"source": source, **report})
     model.save(out_dir / "strike_model.json")

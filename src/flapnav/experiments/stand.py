@@ -23,7 +23,8 @@ def current_drift(result: StandResult) -> dict[str, float | None]:
     wingbeat-to-wingbeat scatter about that line (relative standard deviation)."""
     settled = result.rows[result.rows[:, 0] >= result.config.settle()]
     out: dict[str, float | None] = {}
-    for k, side in ((3, "left"), (4, "right")):
+    for side in ("left", "right"):
+        k = STAND_COLUMNS.index(f"current_{side}_a")
         if len(settled) < 3:
             out[f"drift_{side}_a"] = out[f"scatter_{side}"] = None
             continue
@@ -37,12 +38,12 @@ def current_drift(result: StandResult) -> dict[str, float | None]:
 def write_stand(
     result: StandResult,
     out_dir: Path,
-    clean: StandResult | None = None,
-    flap_frequency_hz: float = RobotParams().sim.flap_frequency_hz,
+    clean: StandResult | None,
+    flap_frequency_hz: float,
 ) -> list[Path]:
     """``stand.csv`` (one row per wingbeat), ``summary.json``, the wingbeat figure and the
     sensed currents' spectrum (``clean``: the same run without the current's disturbances,
-    drawn beside it)."""
+    drawn beside it, or None; the robot's ``flap_frequency_hz`` marks the harmonics)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_path = out_dir / "stand.csv"
     tmp = csv_path.with_suffix(".csv.tmp")

@@ -224,7 +224,7 @@ class StrikeDetector:
     ) -> None:
         self.bounds = bounds or WallBounds.default()
         self.strike_model = strike_model
-        self.last_strike_features: np.ndarray | None = None
+        self._last_stats: WingbeatStats | None = None
         self._max_differential = max_differential_v
         self._min_jump = min_jump
         self._sustained_rise = sustained_rise
@@ -268,11 +268,11 @@ class StrikeDetector:
         self._apart = abs(stats.left.amplitude_v - stats.right.amplitude_v) > self._max_differential
         steady_apart = self._apart and was_apart
         in_flight = rates is not None
-        self.last_strike_features = strike_features(stats, rises, self.reference.free_a(stats))
+        self._last_stats = stats
         fitted = self.strike_model is not None
         found = None
         if fitted:
-            label, _ = self.strike_model.classify(self.last_strike_features)
+            label, _ = self.strike_model.classify(self.last_strike_features())
             found = None if label == FREE else Direction(label)
         for wing in Wing:
             if steady_apart:
@@ -302,6 +302,14 @@ class StrikeDetector:
             self.reference.adapt(stats, tuple(calm_wings), values)
         self._hits.append(Hit(stats.index, stats.t_s, balance(rises), struck) if struck else None)
         return self._confirmation(stats)
+
+    def last_strike_features(self) -> np.ndarray | None:
+        """The last judged wingbeat's strike features (``strike_model.FEATURES``), None
+        before the first."""
+        if self._last_stats is None:
+            return None
+        stats = self._last_stats
+        return strike_features(stats, self.last_rises, self.reference.free_a(stats))
 
     def _sudden(self, wing: Wing, half: HalfStroke, top: float) -> bool:
         """Whether ``wing``'s loaded ``half`` (its rise ρ ``top``) rose suddenly, not onto a

@@ -232,7 +232,7 @@ class Perception:
                     self.ground.estimate,
                     dict(self.strikes.last_rises),
                     self.strikes.last_features,
-                    self.strikes.last_strike_features,
+                    self.strikes.last_strike_features(),
                 )
             )
         self.events += events
