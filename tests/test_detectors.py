@@ -21,6 +21,9 @@ from flapnav.experiments.trials import StandTrial, run_trials
 from flapnav.flight.body import BodyRates
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.collision import StrikeDetector, balance, strike_shaped, struck_in_flight
+from flapnav.flight.direction import CLASSES as DIRECTION_CLASSES
+from flapnav.flight.direction import FEATURES as DIRECTION_FEATURES
+from flapnav.flight.direction import SPAN_WINGBEATS, DirectionModel
 from flapnav.flight.events import (
     ClearanceState,
     CollisionEvent,
@@ -32,7 +35,7 @@ from flapnav.flight.events import (
 )
 from flapnav.flight.ground import GroundDetector, invert_curve
 from flapnav.flight.inflight import FEATURES, FlightModel
-from flapnav.flight.navigation import ONE_WING_BALANCE
+from flapnav.flight.motion import MotionHistory, yaw_of_quat
 from flapnav.flight.perception import Perception
 from flapnav.flight.waveform import WingKinematics
 from flapnav.flight.wingbeat import HalfStroke, HalfStrokeStats, Wing, WingbeatStats, WingStats
@@ -298,7 +301,7 @@ def test_strikes_in_free_flight_gust_from_the_side_and_balance() -> None:
     touch_left = _rises(-0.4, 1.1, 0.8, -0.45)
     assert struck_in_flight(touch_left, Wing.LEFT)
     assert not struck_in_flight(touch_left, Wing.RIGHT)  # rocked up, not at the bound
-    assert balance(touch_left) > ONE_WING_BALANCE
+    assert balance(touch_left) > 1.0  # the left wing's halves lopsided the other way
     # a touch flown backward: the other half falls further; the mirrored wing allows it
     assert struck_in_flight(_rises(-1.1, 1.7, 2.1, -1.35), Wing.LEFT)
     # a harder touch recoils harder: a robot carrying 7 g flown backward into a wall with
@@ -320,126 +323,97 @@ def test_strikes_in_free_flight_gust_from_the_side_and_balance() -> None:
     assert not struck_in_flight(gust, Wing.LEFT)
     # the stand's strike shape (the other half rises too), other wing at rest
     assert struck_in_flight(_rises(0.6, 1.3, 0.0, 0.02), Wing.LEFT)
-    assert abs(balance(_rises(0.3, 0.7, 0.2, 0.75))) < ONE_WING_BALANCE  # both wings
+    assert abs(balance(_rises(0.3, 0.7, 0.2, 0.75))) < 0.2  # both wings alike
 
 
 def _touch_gyro(k: int) -> tuple[float, float, float, float]:
     """Gyro sample k (1 kHz) of a flight touched at 1.0 s: a wingbeat-period ripple of the
-    yaw rate, with a one-sample noise spike of 3 rad/s at 0.7 s, then a step of +2 rad/s,
-    a larger rebound swinging both ways, a roll that departs +0.6 rad/s for 30 ms and
-    then -1.5 rad/s from 60 to 120 ms, and a pitch that departs +2 rad/s from 40 to 100 ms;
-    a step of -2.5 rad/s at 1.3 s, in the same disturbance, and a new touch's step of
-    +2 rad/s at 2.0 s, after the body was calm."""
+    yaw rate, then +2 rad/s of yaw from the touch on for 15 ms (the struck wing pushed back,
+    in the wingbeat's first half) and a roll of -1.5 rad/s from 60 to 120 ms."""
     t = k * 0.001
-    yaw = 0.2 + 0.5 * math.sin(2.0 * math.pi * 34.0 * t) + (3.0 if k == 700 else 0.0)
-    if 1.0 <= t < 1.01 or 2.0 <= t < 2.05:
+    yaw = 0.2 + 0.5 * math.sin(2.0 * math.pi * 34.0 * t)
+    if 1.001 <= t < 1.016:
         yaw += 2.0
-    elif 1.01 <= t < 1.07:
-        yaw += 8.0 * math.sin(2.0 * math.pi * 34.0 * (t - 1.01))
-    if 1.3 <= t < 1.35:
-        yaw -= 2.5
-    roll = 0.1 + (0.6 if 1.0 <= t < 1.03 else 0.0) - (1.5 if 1.06 <= t < 1.12 else 0.0)
-    pitch = 0.5 + (2.0 if 1.04 <= t < 1.1 else 0.0)
-    return t, roll, pitch, yaw
+    roll = 0.1 - (1.5 if 1.06 <= t < 1.12 else 0.0)
+    return t, roll, 0.5, yaw
 
 
-def test_body_rates_and_the_touch_from_the_gyro() -> None:
+def test_body_rates_over_a_window_and_a_wingbeat() -> None:
     body = BodyRates()
-    assert body.mean_rad_s(0.0, 1.0) is None and body.touch(0.9, 1.0, 0.03) is None  # no gyro
+    assert body.mean_rad_s(0.0, 1.0) is None and body.wingbeat_rates(0.5, 0.53) is None
     for k in range(2200):
         body.add(*_touch_gyro(k))
-    assert body.mean_rad_s(0.5, 0.9) == pytest.approx((0.1, 0.5, 0.2075), abs=0.03)
+    assert body.mean_rad_s(0.5, 0.9) == pytest.approx((0.1, 0.5, 0.2), abs=0.03)
     now, before = body.wingbeat_rates(0.6, 0.6 + 1.0 / 34.0)  # over whole ripple periods
     assert now == pytest.approx((0.1, 0.5, 0.2), abs=0.03)
     assert before == pytest.approx(now, abs=0.03)
-    # the first step from the calm before, not the larger swings after it, nor the spike
-    touch = body.touch(0.5, 1.08, 1.0 / 34.0)
-    assert touch.t_s == pytest.approx(1.0)
-    assert touch.yaw_step_rad_s == pytest.approx(2.0, abs=0.5)
-    # the roll per two-wingbeat window, slid by a wingbeat: strongest over the third and
-    # fourth wingbeats (-1.5 rad/s over 58 of their 59 ms); over all four it averages -0.6
-    wingbeat = 1.0 / 34.0
-
-    def overlap(start: float, lo: float, hi: float) -> float:
-        return max(0.0, min(hi, start + 2 * wingbeat) - max(lo, start))
-
-    starts = [i * wingbeat for i in range(5)]
-    expected = [
-        (0.6 * overlap(s, 0.0, 0.03) - 1.5 * overlap(s, 0.06, 0.12)) / (2 * wingbeat)
-        for s in starts
-    ]
-    assert touch.roll_turns_rad_s == pytest.approx(expected, abs=0.03)
-    assert min(touch.roll_turns_rad_s) == pytest.approx(-1.5 * 0.0576 / 0.0588, abs=0.03)
-    # the pitch over the same windows: at most 1.63 rad/s (48 ms of the pulse in one)
-    pitched = [2.0 * overlap(s, 0.04, 0.1) / (2 * wingbeat) for s in starts]
-    assert touch.pitch_turns_rad_s == pytest.approx(pitched, abs=0.03)
-    # a window that starts after the first steps finds the later one; the touch of a later
-    # disturbance is its own first step, after the calm; a window in the calm finds none
-    assert body.touch(1.15, 1.4, 1.0 / 34.0).yaw_step_rad_s < -1.5
-    assert body.touch(0.5, 1.4, 1.0 / 34.0).t_s == pytest.approx(1.0)
-    assert body.touch(0.5, 2.1, 1.0 / 34.0).t_s == pytest.approx(2.0)
-    quiet = body.touch(0.3, 0.9, 1.0 / 34.0)
-    assert quiet.t_s is None and quiet.yaw_step_rad_s == 0.0 and quiet.roll_turns_rad_s == ()
-    assert quiet.pitch_turns_rad_s == ()
 
 
-def test_collision_events_carry_the_touch_once_the_gyro_covers_the_roll() -> None:
-    event = CollisionEvent(1.12, Direction.FRONT, 1.5, HalfStroke.BACKWARD, 30, 1.03, 2.5)
-    perception = Perception()
+def test_motion_capture_velocity_in_the_heading_frame() -> None:
+    motion = MotionHistory()
+    assert motion.velocity_m_s(0.0, 1.0) is None
+    heading = math.pi / 2  # facing world +y
+    for k in range(100):  # 100 Hz, moving along world +y at 0.2 m/s: straight ahead
+        motion.add(0.01 * k, 1.0, 0.2 * 0.01 * k, heading)
+    assert motion.velocity_m_s(0.2, 0.5) == pytest.approx([0.2, 0.0], abs=1e-9)
+    assert motion.velocity_m_s(0.2, 0.205) is None  # one sample there
+    assert yaw_of_quat(math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)) == pytest.approx(
+        heading
+    )
+
+
+def _touched_perception(model=None) -> Perception:
+    """A perception fed the gyro of a touch at 1.0 s and motion capture of a robot at
+    0.1 m/s ahead that is pushed back to -0.1 m/s from 1.01 s, holding a collision event
+    whose first counted wingbeat ended at 1.03 s."""
+    perception = Perception(direction_model=model)
+    event = CollisionEvent(1.12, Direction.FRONT, 1.5, HalfStroke.FORWARD, 30, 1.03, 0.0)
     perception._pending = [(event, 1 / 34)]
-    for k in range(1120):
+    x = 0.0
+    for k in range(1400):
         perception.body.add(*_touch_gyro(k))
-    perception._gyro = True
-    assert perception._release(1.12) == []  # held: the roll after it is not covered yet
-    covered = 1.03 + perception.body.turn_s(1 / 34)  # six wingbeats after the impact
-    for k in range(1120, round(1000 * covered) + 1):
-        perception.body.add(*_touch_gyro(k))
-    assert perception._release(covered - 0.002) == []
-    (released,) = perception._release(covered + 0.001)
-    assert released.touch_t_s == pytest.approx(1.0)
-    entry = event_json(released)
-    assert entry["touch_t"] == pytest.approx(1.0)
-    assert entry["yaw_step_rad_s"] == pytest.approx(2.0, abs=0.5)
-    assert min(entry["roll_turns_rad_s"]) < -0.4
-    assert max(entry["pitch_turns_rad_s"]) == pytest.approx(2.0 * 0.048 / 0.0588, abs=0.05)
-    # an event confirmed later in the same disturbance looks back to the same first step;
-    # one after the body was calm again, to its own
-    fed = round(1000 * covered) + 1
-    for impact, touch_t in ((1.35, 1.0), (2.05, 2.0)):
-        later = CollisionEvent(impact + 0.05, Direction.FRONT, 1.5, HalfStroke.BACKWARD, 40, impact)
-        perception._pending = [(later, 1 / 34)]
-        for k in range(fed, round(1000 * (impact + 0.18))):
-            perception.body.add(*_touch_gyro(k))
-        fed = round(1000 * (impact + 0.18))
-        (released,) = perception._release(impact + 0.18)
-        assert released.touch_t_s == pytest.approx(touch_t, abs=0.002)
-    # at the end of a recording a held event goes out with what the gyro covered
-    perception._pending = [(event, 1 / 34)]
+        if k % 5 == 0:  # 200 Hz
+            x += (0.1 if k < 1010 else -0.1) * 0.005
+            perception.motion.add(k * 0.001, x, 0.0, 0.0)
+    return perception
+
+
+def test_a_collision_goes_out_once_the_bodys_response_is_in_with_its_features() -> None:
+    perception = _touched_perception()
+    out = 1.03 + SPAN_WINGBEATS / 34
+    assert perception._release(out - 0.002) == []  # held: the response is not in yet
+    (released,) = perception._release(out + 0.001)
+    names = list(DIRECTION_FEATURES)
+    values = dict(zip(names, released.direction_features, strict=True))
+    # the yaw departs in the first half of the impact's wingbeat (0.971-1.0 s is the second
+    # half of the one before): +2 rad/s for 15 of its 14.7 ms
+    assert values["yaw_rate_half_2"] == pytest.approx(2.0, abs=0.25)
+    assert abs(values["yaw_rate_half_1"]) < 0.2
+    assert values["roll_rate_3"] < -1.0  # the roll that followed, in the second wingbeat after
+    assert values["velocity_x_m_s"] == pytest.approx(0.1, abs=0.01)
+    assert values["velocity_change_x_m_s"] == pytest.approx(-0.2, abs=0.02)
+    assert values["sweep_sign"] == 1.0
+    assert released.direction is Direction.FRONT and released.direction_probability is None
+    # at the end of a recording a held event goes out with what the sensors covered
+    perception = _touched_perception()
     (flushed,) = perception.flush()
-    assert flushed.touch_t_s == pytest.approx(1.0) and perception._pending == []
-    # without a gyro an event goes out at once, with no touch
-    perception = Perception()
-    perception._pending = [(event, 1 / 34)]
-    (released,) = perception._release(1.12)
-    assert released.touch_t_s is None and released.yaw_step_rad_s is None
-    assert released.roll_turns_rad_s is None and released.pitch_turns_rad_s is None
+    assert flushed.direction_features is not None and perception._pending == []
 
 
-def test_a_strike_confirmed_seconds_after_a_graze_still_finds_the_graze() -> None:
-    # a loaded robot's first graze can stay below the strike bounds for seconds: the first
-    # counted wingbeat 2.9 s after the touch, confirmed 1.5 s later, still looks back to it
-    event = CollisionEvent(5.4, Direction.FRONT, 1.5, HalfStroke.BACKWARD, 180, 3.9)
-    perception = Perception()
-    perception._gyro = True
-    perception._pending = [(event, 1 / 34)]
-    for k in range(5500):
-        _, roll, pitch, yaw = _touch_gyro(min(k, 1900))
-        if k > 1900:  # calm after the touch's disturbance: the ripple alone
-            yaw = 0.2 + 0.5 * math.sin(2.0 * math.pi * 34.0 * k * 0.001)
-        perception.body.add(k * 0.001, roll, pitch, yaw)
-    (released,) = perception._release(5.5)
-    assert released.touch_t_s == pytest.approx(1.0)
-    assert released.yaw_step_rad_s == pytest.approx(2.0, abs=0.5)
+def test_the_direction_model_decides_the_direction_and_drops_what_it_finds_no_wall_in() -> None:
+    n = len(DIRECTION_FEATURES)
+
+    def model(winner: str) -> DirectionModel:
+        intercepts = np.array([5.0 if c == winner else 0.0 for c in DIRECTION_CLASSES])
+        weights = np.zeros((len(DIRECTION_CLASSES), n))
+        return DirectionModel(np.zeros(n), np.ones(n), weights, intercepts)
+
+    (released,) = _touched_perception(model("back-left")).flush()
+    assert released.direction is Direction.BACK_LEFT
+    assert released.direction_probability == pytest.approx(np.exp(5) / (np.exp(5) + 6), rel=1e-6)
+    assert event_json(released)["direction_probability"] == pytest.approx(0.961, abs=1e-3)
+    dropping = _touched_perception(model("none"))
+    assert dropping.flush() == [] and len(dropping.dropped_events) == 1
 
 
 def test_touches_while_the_drive_changes_sharply_are_judged_and_the_step_modelled() -> None:

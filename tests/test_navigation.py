@@ -15,10 +15,6 @@ from flapnav.flight.navigation import (
     TerrainFollower,
     TerrainParams,
     WallAvoider,
-    one_wing_roll_rad_s,
-    pitch_turn,
-    resolve_direction,
-    roll_turn,
 )
 from flapnav.flight.wingbeat import HalfStroke
 from flapnav.world import parse_world
@@ -113,120 +109,6 @@ def test_side_strike_shifts_away_from_the_struck_side(direction, sign):
     assert np.sign(avoider.offset_m) == sign
 
 
-def test_a_strike_in_flight_takes_its_sweep_from_the_travel_and_its_wing_from_the_balance():
-    forward, sideways = np.array([1.0, 0.0]), np.array([0.0, 1.0])
-    # without a gyro: moving along body x, what it runs into is ahead, whichever sweep the
-    # currents said; the balance says the wing: strongly positive the left, negative the right
-    assert resolve_direction(strike(Direction.BACK_RIGHT, balance=2.5), forward) is (
-        Direction.FRONT_LEFT
-    )
-    assert resolve_direction(strike(Direction.BACK_LEFT, balance=-3.0), forward) is (
-        Direction.FRONT_RIGHT
-    )
-    assert resolve_direction(strike(Direction.FRONT_LEFT, balance=1.0), forward) is Direction.FRONT
-    assert resolve_direction(strike(Direction.FRONT, balance=-2.0), -forward) is (
-        Direction.BACK_RIGHT
-    )
-    # on a leg along body y, or with no balance: the sensed direction stands
-    assert resolve_direction(strike(Direction.BACK_LEFT, balance=3.0), sideways) is (
-        Direction.BACK_LEFT
-    )
-    assert resolve_direction(strike(Direction.BACK_LEFT), forward) is Direction.BACK_LEFT
-
-
-def touched(direction, balance, step, roll, pitch=0.0):
-    """An event whose touch rolled the body by ``roll`` over its second window and pitched
-    it by ``pitch`` over its third."""
-    return CollisionEvent(
-        5.0,
-        direction,
-        1.5,
-        HalfStroke.FORWARD,
-        10,
-        4.9,
-        balance,
-        4.7,
-        step,
-        (0.0, roll, 0.0),
-        (0.3, -0.2, pitch, 0.0),
-    )
-
-
-@pytest.mark.parametrize(
-    ("balance", "step", "roll", "travel", "expected"),
-    [
-        (3.0, 2.0, -0.6, 1.0, Direction.FRONT),  # too little roll: both wings, head-on
-        (3.0, 2.0, 0.9, 1.0, Direction.FRONT),  # a roll of the step's sign: both wings
-        (-3.0, 2.0, -0.9, 1.0, Direction.FRONT_LEFT),  # the step says the wing, not the balance
-        (3.0, -1.8, 0.85, 1.0, Direction.FRONT_RIGHT),
-        (0.0, -2.0, 1.5, -1.0, Direction.BACK_LEFT),  # flown backward: the step's sense turns
-        (0.0, 2.0, -1.5, -1.0, Direction.BACK_RIGHT),
-        (0.0, 2.0, -0.9, -1.0, Direction.BACK),  # a backward sweep's touch rolls the body more
-        (0.0, 3.0, -0.9, -1.0, Direction.BACK_RIGHT),  # unless its yaw step was strong
-        (0.0, -3.0, 0.7, -1.0, Direction.BACK),
-        (3.0, 3.0, -0.6, 1.0, Direction.FRONT),  # forward, a strong step alone says nothing
-        (3.0, 0.0, 0.0, -1.0, Direction.BACK),  # the gyro saw no step
-    ],
-)
-def test_the_touch_says_one_wing_by_its_roll_and_which_by_its_yaw_step(
-    balance, step, roll, travel, expected
-):
-    event = touched(Direction.FRONT_LEFT, balance, step, roll)
-    assert resolve_direction(event, np.array([travel, 0.0])) is expected
-
-
-@pytest.mark.parametrize(
-    ("step", "roll", "pitch", "travel", "expected"),
-    [
-        # a wall ahead met by both wings with a small step: a roll of one wing's size, but
-        # the body pitched the more (a 7 g battery flight: roll 1.03, pitch 2.17 rad/s)
-        (1.44, -1.03, 2.17, 1.0, Direction.FRONT),
-        (1.44, -1.03, -2.17, 1.0, Direction.FRONT),  # either way
-        (1.44, -1.09, 1.28, 1.0, Direction.FRONT_LEFT),  # one wing: 0.85 of the pitch
-        (1.44, -2.5, 5.0, 1.0, Direction.FRONT_LEFT),  # from 2 rad/s the roll alone says it
-        (-1.3, 1.42, 2.47, -1.0, Direction.BACK),  # backward alike
-        (-1.65, 1.62, 2.24, -1.0, Direction.BACK),  # 0.72 of the pitch
-        (-1.3, 1.5, 1.8, -1.0, Direction.BACK_LEFT),
-    ],
-)
-def test_a_touch_that_pitched_the_body_more_than_it_rolled_it_was_both_wings(
-    step, roll, pitch, travel, expected
-):
-    event = touched(Direction.FRONT_RIGHT, 0.0, step, roll, pitch)
-    assert pitch_turn(event.pitch_turns_rad_s) == pytest.approx(abs(pitch))
-    assert resolve_direction(event, np.array([travel, 0.0])) is expected
-
-
-def test_after_a_strong_yaw_step_a_backward_sweep_needs_less_roll_for_one_wing():
-    f, b = HalfStroke.FORWARD, HalfStroke.BACKWARD
-    # a backward sweep's touch rolls the body later and more: it needs more roll ...
-    assert one_wing_roll_rad_s(b, 2.0) > one_wing_roll_rad_s(f, 2.0)
-    # ... unless the yaw stepped hard (either way), which walls met by both wings do not
-    assert one_wing_roll_rad_s(b, -3.0) < one_wing_roll_rad_s(b, 2.0)
-    assert one_wing_roll_rad_s(b, 3.0) == one_wing_roll_rad_s(b, -3.0)
-    # forward the step's size says nothing
-    assert one_wing_roll_rad_s(f, 3.0) == one_wing_roll_rad_s(f, 0.5)
-
-
-def test_the_roll_is_read_over_four_wingbeats_in_a_forward_sweep_and_six_in_a_backward():
-    # windows starting 0-4 wingbeats after the touch; the step's sign is +, so the roll
-    # that counts is the most negative window within the sweep's span
-    turns = (0.3, -0.4, -0.5, -1.6, -0.9)
-    assert roll_turn(turns, 2.0, HalfStroke.FORWARD) == -0.5  # the first three windows
-    assert roll_turn(turns, 2.0, HalfStroke.BACKWARD) == -1.6
-    assert roll_turn(turns, -2.0, HalfStroke.FORWARD) == 0.3
-    assert roll_turn((), 2.0, HalfStroke.BACKWARD) == 0.0
-    # a loaded robot's late roll after a one-wing touch in a backward sweep is read
-    late = CollisionEvent(
-        5.0, Direction.BACK, 1.5, HalfStroke.BACKWARD, 10, 4.9, 0.0, 4.7, 2.0, turns
-    )
-    assert resolve_direction(late, np.array([-1.0, 0.0])) is Direction.BACK_RIGHT
-    forward = CollisionEvent(
-        5.0, Direction.FRONT, 1.5, HalfStroke.FORWARD, 10, 4.9, 0.0, 4.7, -2.0, (0.1, 0.3, 0.5, 1.6)
-    )
-    assert resolve_direction(forward, np.array([1.0, 0.0])) is Direction.FRONT
-
-
 def test_head_on_strikes_keep_going_round_and_one_wing_strikes_shift_away_from_that_side():
     avoider = WallAvoider()
     travel = np.array([1.0, 0.0])
@@ -266,8 +148,8 @@ def test_a_strike_is_placed_at_the_closest_approach_since_its_first_hit():
     travel = np.array([1.0, 0.0])
     # touched at x = -0.075, pushed back to -0.10 by the time the strike is confirmed
     path = np.array([[-0.09, 0, 0.05], [-0.075, 0.01, 0.05], [-0.085, 0, 0.05], [-0.1, 0, 0.05]])
-    obstacle = avoider.on_collision(strike(Direction.BACK, balance=0.3), path, travel, 0.27)
-    assert obstacle.direction is Direction.FRONT  # moving forward: it was ahead
+    obstacle = avoider.on_collision(strike(Direction.FRONT, balance=0.3), path, travel, 0.27)
+    assert obstacle.direction is Direction.FRONT  # perception's direction, as it was sensed
     assert obstacle.x_m == pytest.approx(-0.075 + STRIKE_REACH_M[Direction.FRONT][0])
     assert obstacle.y_m == pytest.approx(0.01)
 

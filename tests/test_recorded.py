@@ -12,7 +12,13 @@ from flapnav.cli import main
 from flapnav.config import ConfigError
 from flapnav.frames import SENSOR_COLUMNS
 from flapnav.logs import LogWriter
-from flapnav.recorded import REQUIRED_COLUMNS, read_csv, read_flight_log, read_recording
+from flapnav.recorded import (
+    MOCAP_COLUMNS,
+    REQUIRED_COLUMNS,
+    read_csv,
+    read_flight_log,
+    read_recording,
+)
 
 HEADER = ",".join(REQUIRED_COLUMNS)
 
@@ -150,6 +156,7 @@ def test_flight_log_reads_only_sensor_columns(tmp_path: Path) -> None:
         "accel_x_m_s2",
         "accel_y_m_s2",
         "accel_z_m_s2",
+        *MOCAP_COLUMNS,
     }
     assert rec.samples == 100
 

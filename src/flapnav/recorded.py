@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from flapnav.config import WHOLE_FILE, ConfigError
+from flapnav.flight.motion import yaw_of_quat
 
 REQUIRED_COLUMNS = ("t_s", "voltage_left_v", "voltage_right_v", "current_left_a", "current_right_a")
 GYRO_COLUMNS = ("gyro_x_rad_s", "gyro_y_rad_s", "gyro_z_rad_s")
@@ -28,8 +29,17 @@ IMU_COLUMNS = (
     "accel_y_m_s2",
     "accel_z_m_s2",
 )
+MOCAP_COLUMNS = (
+    "mocap_x_m",
+    "mocap_y_m",
+    "mocap_z_m",
+    "mocap_qw",
+    "mocap_qx",
+    "mocap_qy",
+    "mocap_qz",
+)
 REFERENCE_COLUMN = "reference_clearance_chords"
-OPTIONAL_COLUMNS = (*IMU_COLUMNS, REFERENCE_COLUMN)
+OPTIONAL_COLUMNS = (*IMU_COLUMNS, *MOCAP_COLUMNS, REFERENCE_COLUMN)
 MIN_RATE_HZ = 1000.0  # median sample rate: the 200 Hz filter and wingbeat phase need it
 MAX_GAP_S = 0.002  # s: a longer gap breaks the filtered stream and the wingbeat phase
 _RATE_TOLERANCE = 1e-6  # relative, on the median interval
@@ -89,6 +99,10 @@ class Recording:
         return all(name in self.columns for name in IMU_COLUMNS)
 
     @property
+    def has_mocap(self) -> bool:
+        return all(name in self.columns for name in MOCAP_COLUMNS)
+
+    @property
     def has_reference(self) -> bool:
         """Whether some sample is marked with a known clearance for referencing."""
         hold = self.columns.get(REFERENCE_COLUMN)
@@ -96,14 +110,19 @@ class Recording:
 
     def rows(self) -> Iterator[tuple[float, ...]]:
         """(t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a,
-        reference_clearance_chords, gyro_x_rad_s, gyro_y_rad_s, gyro_z_rad_s) per sample
-        (NaN where it is not referencing, or has no gyro sample)."""
+        reference_clearance_chords, gyro_x_rad_s, gyro_y_rad_s, gyro_z_rad_s, mocap_x_m,
+        mocap_y_m, mocap heading rad) per sample (NaN where it is not referencing, or has no
+        gyro or motion-capture sample): the arguments of ``Perception.update``."""
+        nan = [math.nan] * self.samples
         arrays = [self.columns[name].tolist() for name in REQUIRED_COLUMNS]
         optional = []
-        for name in (REFERENCE_COLUMN, *GYRO_COLUMNS):
+        for name in (REFERENCE_COLUMN, *GYRO_COLUMNS, "mocap_x_m", "mocap_y_m"):
             column = self.columns.get(name)
-            optional.append([math.nan] * self.samples if column is None else column.tolist())
-        return zip(*arrays, *optional, strict=True)
+            optional.append(nan if column is None else column.tolist())
+        yaw = nan
+        if self.has_mocap:
+            yaw = yaw_of_quat(*(self.columns[name] for name in MOCAP_COLUMNS[3:])).tolist()
+        return zip(*arrays, *optional, yaw, strict=True)
 
 
 def _parse(text: str, file: str, column: str, row: int, line: int, required: bool) -> float:

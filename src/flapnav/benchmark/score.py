@@ -71,10 +71,19 @@ class Outcome(enum.StrEnum):
 
 @dataclass(frozen=True)
 class Touch:
-    """The first true wing touch: its direction word (map.json's) and time (s)."""
+    """A true wing touch: its direction word (map.json's) and time (s) of its first contact."""
 
     direction: str
     t_s: float
+
+
+@dataclass(frozen=True)
+class TouchEpisode:
+    """A run of wing contacts no more than :data:`BOTH_WINGS_S` apart: the touch that began
+    it and the time of its last contact (s)."""
+
+    touch: Touch
+    end_t_s: float
 
 
 @dataclass(frozen=True)
@@ -208,6 +217,22 @@ def crashed(truth: dict) -> bool:
     return bool(np.any(truth["contact_torso"] > 0.5) or np.any(tilt_cos < 0.0))
 
 
+def touch_at(truth: dict, k: int, airborne: np.ndarray | None = None) -> Touch:
+    """The wing touch whose first contact sample is ``k`` (module docstring): by one wing or
+    both (the other within :data:`BOTH_WINGS_S`), in the touching wing's half-stroke."""
+    t = truth["t_s"]
+    mask = np.ones(t.size, dtype=bool) if airborne is None else airborne
+    left = (truth["contact_wing_left"] > 0.5) & mask
+    right = (truth["contact_wing_right"] > 0.5) & mask
+    window = slice(k, int(np.searchsorted(t, t[k] + BOTH_WINGS_S, side="right")))
+    both = bool(left[window].any() and right[window].any())
+    wing_left = bool(left[k])
+    stroke = truth["stroke_left_rad"][k] if wing_left else truth["stroke_right_rad"][k]
+    half = "front" if stroke > 0.0 else "back"
+    side = "" if both else ("-left" if wing_left else "-right")
+    return Touch(half + side, float(t[k]))
+
+
 def first_touch(truth: dict) -> Touch | None:
     """The first wing contact once the robot is airborne (module docstring)."""
     t, z = truth["t_s"], truth["z_m"]
@@ -217,19 +242,27 @@ def first_touch(truth: dict) -> Touch | None:
     if not risen.any():
         return None
     airborne = np.arange(t.size) >= int(np.argmax(risen))
-    left = (truth["contact_wing_left"] > 0.5) & airborne
-    right = (truth["contact_wing_right"] > 0.5) & airborne
-    touching = left | right
+    touching = ((truth["contact_wing_left"] > 0.5) | (truth["contact_wing_right"] > 0.5)) & airborne
     if not touching.any():
         return None
-    k = int(np.argmax(touching))
-    window = (t >= t[k]) & (t <= t[k] + BOTH_WINGS_S)
-    both = bool(left[window].any() and right[window].any())
-    wing_left = bool(left[k])
-    stroke = truth["stroke_left_rad"][k] if wing_left else truth["stroke_right_rad"][k]
-    half = "front" if stroke > 0.0 else "back"
-    side = "" if both else ("-left" if wing_left else "-right")
-    return Touch(half + side, float(t[k]))
+    return touch_at(truth, int(np.argmax(touching)), airborne)
+
+
+def touch_episodes(truth: dict) -> list[TouchEpisode]:
+    """Every wing touch of a flight log's truth, as contact episodes (:class:`TouchEpisode`)."""
+    t = truth["t_s"]
+    touching = np.flatnonzero(
+        (truth["contact_wing_left"] > 0.5) | (truth["contact_wing_right"] > 0.5)
+    )
+    if touching.size == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(t[touching]) > BOTH_WINGS_S)
+    starts = touching[np.concatenate(([0], breaks + 1))]
+    ends = touching[np.concatenate((breaks, [touching.size - 1]))]
+    return [
+        TouchEpisode(touch_at(truth, int(a)), float(t[b]))
+        for a, b in zip(starts, ends, strict=True)
+    ]
 
 
 def unfounded_strikes(truth: dict, obstacles: list[dict]) -> int:

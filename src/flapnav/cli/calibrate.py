@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from flapnav.argtypes import drive_voltage_v, in_range, positive, seed
-from flapnav.config import ConfigError
+from flapnav.config import WHOLE_FILE, ConfigError
 from flapnav.experiments.calibration import (
     CALIBRATION_VOLTAGES_V,
     calibrate_ground,
@@ -118,6 +118,46 @@ def _cmd_perception(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_direction(args: argparse.Namespace) -> int:
+    from flapnav.experiments.direction_fit import (
+        LABEL_FILE,
+        calibrate_directions,
+        read_touch_labels,
+    )
+
+    for path in args.logs or ():
+        read_recording(path)  # every recording and label file checked before the folder
+        read_touch_labels(path.parent / LABEL_FILE)
+    for folder in args.flights or ():
+        if not any(folder.glob("**/log.parquet")):
+            raise ConfigError(str(folder), WHOLE_FILE, "holds no flight (no log.parquet)")
+    with marked_if_stopped(args.out, "direction calibration"):
+        model = calibrate_directions(
+            args.out,
+            flights=args.flights or (),
+            logs=args.logs or (),
+            per_kind=args.flights_per_kind,
+            battery_seeds=args.battery_seeds,
+            hidden=args.hidden_units,
+            workers=args.workers,
+        )
+    report = model.report or {}
+    for key, text in (
+        ("wall_right", "events of a wall classified right"),
+        ("first_wall_right", "flights' first events classified right"),
+        ("false_found", "events of no wall found false"),
+        ("wall_dropped", "events of a wall dropped"),
+    ):
+        r = report[key]
+        low, high = r["ci95"] or (float("nan"), float("nan"))
+        print(
+            f"cross-validated by flight: {text} {100 * r['rate']:.1f} % "
+            f"[{100 * low:.1f}, {100 * high:.1f}] of {r['n']}"
+        )
+    print(f"wrote {args.out}/direction_model.json, direction_report.json, direction_confusion.png")
+    return 0
+
+
 def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``flapnav calibrate ground|wall|flight --out DIR [--workers K] [--seed N]``."""
     p = sub.add_parser(
@@ -160,6 +200,46 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
     )
     q.add_argument("--seed", type=seed, default=0, help="base random seed (default 0)")
     q.set_defaults(run=_cmd_perception)
+    q = which.add_parser(
+        "direction", help="fit the collision events' direction classifier on labelled flights"
+    )
+    q.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    q.add_argument(
+        "--flights-per-kind",
+        type=in_range(int, 1, 100_000),
+        default=12,
+        help="dev wall, clutter and corridor worlds flown, each (default 12)",
+    )
+    q.add_argument(
+        "--battery-seeds",
+        type=in_range(int, 1, 100_000),
+        default=8,
+        help="strike-battery flights per direction and payload (default 8)",
+    )
+    q.add_argument(
+        "--flights",
+        type=Path,
+        nargs="+",
+        metavar="DIR",
+        help="fit on the simulated flights in these folders instead (labelled from their truth)",
+    )
+    q.add_argument(
+        "--logs",
+        type=Path,
+        nargs="+",
+        metavar="FILE",
+        help="fit on these recordings instead (a touches.csv beside each)",
+    )
+    q.add_argument(
+        "--hidden-units",
+        type=in_range(int, 0, 1024),
+        default=32,
+        help="hidden units (0: a logistic model; default 32)",
+    )
+    q.add_argument(
+        "--workers", type=positive(int), default=None, help="processes (default: all cores)"
+    )
+    q.set_defaults(run=_cmd_direction)
     data = Path(__file__).resolve().parent.parent / "data"
     q = which.add_parser(
         "ground-effect", help="fit the ground-effect factors to their tabulated targets"

@@ -27,6 +27,7 @@ from flapnav.experiments.mapping import merge_maps
 from flapnav.experiments.scoring import obstacle_errors_m, terrain_errors_m
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.config import FlightParams
+from flapnav.flight.direction import DirectionModel
 from flapnav.flight.inflight import FlightModel
 from flapnav.flight.mission import Mission, MissionPlan, Phase
 from flapnav.flight.perception import Perception
@@ -167,6 +168,7 @@ def fly(
             bounds,
             reference=FlightReference(ground, bounds),
             flight_model=None if options.in_flight_model else FlightModel.none(),
+            direction_model=DirectionModel.default(),
         )
     software = FlightSoftware(flight_params, mission, perception)
     time_limit = options.time_limit_s or (

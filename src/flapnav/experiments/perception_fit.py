@@ -118,8 +118,9 @@ def held_out_report(model: StrikeModel, features: np.ndarray, labels: np.ndarray
     }
 
 
-def confusion_figure(report: dict, path: Path) -> Path:
-    """The held-out confusion matrix, row-normalised, counts written in."""
+def confusion_figure(report: dict, path: Path, title: str | None = None) -> Path:
+    """The held-out confusion matrix, row-normalised, counts written in (``title``: the
+    stand's held-out struck wingbeats without)."""
     from flapnav.plots import plt, save_figure
 
     counts = np.array(report["confusion"], dtype=float)
@@ -136,11 +137,13 @@ def confusion_figure(report: dict, path: Path) -> Path:
                 ax.text(j, i, f"{int(counts[i, j])}", ha="center", va="center", color=colour)
     ax.set_xlabel("classified")
     ax.set_ylabel("truth")
-    right = report["struck_right"]
-    ax.set_title(
-        f"held-out wingbeats: struck classified right {100 * right['rate']:.1f} % (n {right['n']})",
-        fontsize=10,
-    )
+    if title is None:
+        right = report["struck_right"]
+        title = (
+            f"held-out wingbeats: struck classified right {100 * right['rate']:.1f} % "
+            f"(n {right['n']})"
+        )
+    ax.set_title(title, fontsize=10)
     return save_figure(fig, path)
 
 

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from flapnav.experiments import perception_figures as figures
 from flapnav.flight.calibration import GroundCalibration, WallBounds
+from flapnav.flight.direction import DirectionModel
 from flapnav.flight.events import Event, event_json
 from flapnav.flight.inflight import FlightModel
 from flapnav.flight.perception import Perception, WingbeatRecord
@@ -44,10 +45,11 @@ def replay(
     bounds: WallBounds,
     flight_model: FlightModel | None = None,
     mounted: bool = False,
+    direction_model: DirectionModel | None = None,
 ) -> Perception:
     """A recording fed sample by sample to a recording :class:`Perception` (referenced to
     the flying robot where the recording says so), as in flight; ``mounted``: recorded on a
-    test stand (:class:`Perception`)."""
+    test stand; ``direction_model``: the collision events' judge (:class:`Perception`)."""
     reference = FlightReference(ground, bounds) if recording.has_reference else None
     perception = Perception(
         ground,
@@ -56,6 +58,7 @@ def replay(
         flight_model=flight_model,
         record=True,
         mounted=mounted,
+        direction_model=direction_model,
     )
     update = perception.update
     for row in recording.rows():
@@ -77,7 +80,8 @@ def sense(
     recording = read_recording(path)
     ground = ground or GroundCalibration.default()
     bounds = bounds or WallBounds.default()
-    perception = replay(recording, ground, bounds, mounted=mounted)
+    judge = None if mounted else DirectionModel.default()
+    perception = replay(recording, ground, bounds, mounted=mounted, direction_model=judge)
     out = claim_output_dir(out_dir, "sense")
     events = list(perception.events)
     write_json_atomic(out / "events.json", [event_json(e) for e in events])

@@ -84,13 +84,10 @@ class CollisionEvent:
     ``impact_t_s``: the end of the first wingbeat that counted toward the confirmation, the
     likeliest moment of contact (confirmation comes later, when the robot may have bounced
     away and the wingbeats after an impact load the half-strokes too); ``balance``: that
-    wingbeat's :func:`~flapnav.flight.collision.balance`, which says the wing in free flight
-    (:func:`~flapnav.flight.navigation.resolve_direction`); where a gyro measured it, the
-    touch that began the strike (:meth:`~flapnav.flight.body.BodyRates.touch`):
-    ``touch_t_s`` its first yaw-rate step (None: no step), ``yaw_step_rad_s`` that step and
-    ``roll_turns_rad_s`` and ``pitch_turns_rad_s`` the roll and pitch that followed
-    (:attr:`~flapnav.flight.body.Touch.roll_turns_rad_s`; 0 and empty without a step, None
-    without a gyro)."""
+    wingbeat's :func:`~flapnav.flight.collision.balance`; ``direction_features``: the touch
+    as the direction classifier reads it
+    (:func:`~flapnav.flight.direction.direction_features`) and ``direction_probability`` the
+    probability it gave ``direction`` (None: the detector's own direction stands)."""
 
     t_s: float
     direction: Direction
@@ -99,10 +96,8 @@ class CollisionEvent:
     wingbeat: int
     impact_t_s: float | None = None
     balance: float | None = None
-    touch_t_s: float | None = None
-    yaw_step_rad_s: float | None = None
-    roll_turns_rad_s: tuple[float, ...] | None = None
-    pitch_turns_rad_s: tuple[float, ...] | None = None
+    direction_features: tuple[float, ...] | None = None
+    direction_probability: float | None = None
 
     kind = EventKind.COLLISION
 
@@ -175,10 +170,6 @@ def _round(value: float | None, digits: int = 6) -> float | None:
     return None if value is None else round(float(value), digits)
 
 
-def _turns_json(turns: tuple[float, ...] | None) -> list[float | None] | None:
-    return None if turns is None else [_round(turn, 3) for turn in turns]
-
-
 def event_json(event: Event) -> dict[str, Any]:
     """The ``events.json`` entry for one event."""
     base: dict[str, Any] = {"t": round(event.t_s, 6), "kind": event.kind.value}
@@ -189,10 +180,7 @@ def event_json(event: Event) -> dict[str, Any]:
             strength=_round(event.strength, 3),
             impact_t=None if event.impact_t_s is None else _round(event.impact_t_s, 4),
             balance=_round(event.balance, 3),
-            touch_t=_round(event.touch_t_s, 4),
-            yaw_step_rad_s=_round(event.yaw_step_rad_s, 3),
-            roll_turns_rad_s=_turns_json(event.roll_turns_rad_s),
-            pitch_turns_rad_s=_turns_json(event.pitch_turns_rad_s),
+            direction_probability=_round(event.direction_probability, 3),
             wingbeat=event.wingbeat,
         )
     elif isinstance(event, GroundEvent):

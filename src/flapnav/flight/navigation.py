@@ -15,9 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from flapnav.flight.body import TURN_WINGBEATS
 from flapnav.flight.events import ClearanceEstimate, ClearanceState, CollisionEvent, Direction
-from flapnav.flight.wingbeat import HalfStroke, Wing
 
 # Where a strike most likely was, from the body origin (body frame, m): the struck wing's
 # reach in the sensed sweep (a wing of 70 mm from a 14 mm shoulder stopped near 60° of its
@@ -30,93 +28,6 @@ STRIKE_REACH_M: dict[Direction, tuple[float, float]] = {
     Direction.FRONT_RIGHT: (0.060, -0.050),
     Direction.BACK_RIGHT: (-0.060, -0.050),
 }
-
-
-ONE_WING_BALANCE = 1.9  # ρ: |balance| from which a strike in flight was one wing's (no gyro)
-# rad/s: the roll after the touch from which it was one wing's, per sweep: a touch in a
-# backward sweep rolls the body more, that of one wing and that of a wall met by both alike
-ONE_WING_ROLL_RAD_S = {HalfStroke.FORWARD: 0.7, HalfStroke.BACKWARD: 1.4}
-# rad/s: in a backward sweep a wall met by both wings steps the yaw little (the other wing's
-# touch takes back what the leading one's gave), a touch of one wing by its whole push, so
-# from a step of STRONG_STEP_RAD_S a smaller roll, STRONG_STEP_ROLL_RAD_S, says one wing.
-# Forward, walls met by both wings step the yaw as much: the step's size says nothing there.
-STRONG_STEP_RAD_S = 2.5
-STRONG_STEP_ROLL_RAD_S = 0.8
-# a wall met by both wings pushes the body back with both, above its centre of mass: it
-# pitches the body the more, a touch of one wing rolls it the more, for the same push.
-# Below RATIO_ROLL_RAD_S (rad/s) of roll, which both kinds can reach, a roll says one wing
-# only from ONE_WING_ROLL_PER_PITCH (roll over pitch) of the pitch
-RATIO_ROLL_RAD_S = 2.0
-ONE_WING_ROLL_PER_PITCH = 0.75
-# the wingbeats after the touch over which its roll is read, per sweep: a touch in a
-# backward sweep rolls the body later (a loaded robot's up to the sixth wingbeat), and
-# over more wingbeats a forward sweep's walls met by both wings roll it as much
-ROLL_SPAN_WINGBEATS = {HalfStroke.FORWARD: 4, HalfStroke.BACKWARD: TURN_WINGBEATS}
-
-
-def one_wing_roll_rad_s(sweep: HalfStroke, step: float) -> float:
-    """The roll after a touch in ``sweep`` with a yaw ``step`` from which it was one wing's:
-    ``ONE_WING_ROLL_RAD_S``, less after a strong step in a backward sweep (see
-    ``STRONG_STEP_RAD_S``)."""
-    if sweep is HalfStroke.BACKWARD and abs(step) >= STRONG_STEP_RAD_S:
-        return STRONG_STEP_ROLL_RAD_S
-    return ONE_WING_ROLL_RAD_S[sweep]
-
-
-def roll_turn(turns: tuple[float, ...], step: float, sweep: HalfStroke) -> float:
-    """The roll after a touch in ``sweep``: of the two-wingbeat windows within the sweep's
-    ``ROLL_SPAN_WINGBEATS`` (:attr:`~flapnav.flight.body.Touch.roll_turns_rad_s`), the one
-    that departs most against the step's sign (0 without windows)."""
-    within = turns[: ROLL_SPAN_WINGBEATS[sweep] - 1]
-    return max(within, key=lambda turn: -math.copysign(1.0, step) * turn, default=0.0)
-
-
-def pitch_turn(turns: tuple[float, ...] | None) -> float:
-    """The pitch after a touch: the largest departure, either way, of its two-wingbeat
-    windows (:attr:`~flapnav.flight.body.Touch.pitch_turns_rad_s`; 0 without windows)."""
-    return max((abs(turn) for turn in turns or ()), default=0.0)
-
-
-def one_wing_touch(roll: float, step: float, pitch: float, sweep: HalfStroke) -> bool:
-    """Whether a touch with yaw ``step`` that rolled (:func:`roll_turn`) and pitched
-    (:func:`pitch_turn`) the body so was one wing's: a roll against the step's sign of at
-    least :func:`one_wing_roll_rad_s`, and, below ``RATIO_ROLL_RAD_S``, at least
-    ``ONE_WING_ROLL_PER_PITCH`` of the pitch."""
-    if roll * step >= 0.0 or abs(roll) < one_wing_roll_rad_s(sweep, step):
-        return False
-    return abs(roll) >= RATIO_ROLL_RAD_S or abs(roll) >= ONE_WING_ROLL_PER_PITCH * pitch
-
-
-def resolve_direction(event: CollisionEvent, travel: np.ndarray) -> Direction:
-    """The direction of a strike in flight, where the currents' own reading is unreliable.
-
-    The sweep comes from the route's travel: the robot runs into what lies ahead of it
-    (behind it, flying backward). The wing(s) from the touch the gyro saw: the yaw step goes
-    toward the struck wing's side in the sweep's sense s (+1 forward, −1 backward), so the
-    left wing when s · step > 0; one wing alone when :func:`one_wing_touch`, both otherwise.
-    Without a gyro the balance decides (one wing from ±``ONE_WING_BALANCE``); on a leg along
-    body y, or with neither, the sensed direction stands."""
-    along = float(travel[0])
-    if abs(along) < 0.3:
-        return event.direction
-    sweep = HalfStroke.FORWARD if along > 0 else HalfStroke.BACKWARD
-    sense = 1.0 if sweep is HalfStroke.FORWARD else -1.0
-    step, turns, balance = event.yaw_step_rad_s, event.roll_turns_rad_s, event.balance
-    if step is not None and turns is not None:
-        roll = roll_turn(turns, step, sweep)
-        if one_wing_touch(roll, step, pitch_turn(event.pitch_turns_rad_s), sweep):
-            wings = frozenset((Wing.LEFT if sense * step > 0.0 else Wing.RIGHT,))
-        else:
-            wings = frozenset(Wing)
-    elif balance is None:
-        return event.direction
-    elif balance >= ONE_WING_BALANCE:
-        wings = frozenset((Wing.LEFT,))
-    elif balance <= -ONE_WING_BALANCE:
-        wings = frozenset((Wing.RIGHT,))
-    else:
-        wings = frozenset(Wing)
-    return Direction.of(wings, sweep)
 
 
 def direction_vector(direction: Direction) -> np.ndarray:
@@ -357,11 +268,11 @@ class WallAvoider:
         """Record the strike and start the avoidance manoeuvre.
 
         ``path_m``: the believed positions (N × 3, or one position) since the strike's first
-        counted wingbeat; the strike is placed at the one farthest in the resolved direction
-        (:func:`resolve_direction`), the closest approach. The route shifts away from a
+        counted wingbeat; the strike is placed at the one farthest in the event's direction
+        (perception's decision), the closest approach. The route shifts away from a
         one-wing strike; a head-on one keeps the way it shifts, turning at the largest
         offset; turning an ongoing shift back takes two one-wing strikes in a row."""
-        direction = resolve_direction(event, travel)
+        direction = event.direction
         toward = direction_vector(direction)
         path = np.atleast_2d(np.asarray(path_m, dtype=float))
         position_m = path[int(np.argmax(path[:, :2] @ toward))]

@@ -11,6 +11,7 @@ strike-like ones are kept from the ground detector. The reasons are in docs/mode
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -18,19 +19,23 @@ import numpy as np
 from flapnav.flight.body import BodyRates
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.collision import StrikeDetector, strike_like
+from flapnav.flight.direction import SPAN_WINGBEATS, DirectionModel, direction_features
 from flapnav.flight.events import ClearanceEstimate, CollisionEvent, Event
 from flapnav.flight.ground import GroundDetector
 from flapnav.flight.gust import GustDetector
 from flapnav.flight.inflight import FlightModel
+from flapnav.flight.motion import MotionHistory, yaw_of_quat
 from flapnav.flight.reference import FlightReference
 from flapnav.flight.strike_model import StrikeModel
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats, WingbeatTracker, WingStats
 from flapnav.frames import SensorFrame
 
 # s: the longest a collision event is confirmed after its first counted wingbeat: the strike
-# window (40 wingbeats, about 1.2 s) and a margin for slower wingbeats. The gyro is kept for
-# the touch's look-back, this and the hold after confirmation.
+# window (40 wingbeats, about 1.2 s) and a margin for slower wingbeats. The gyro and motion
+# capture are kept for this and the direction classifier's look-back before the impact.
 CONFIRM_AFTER_IMPACT_S = 1.9
+LOOKBACK_S = 0.3  # the classifier's look-back: five wingbeats, with a margin
+RISE_HISTORY_WINGBEATS = 80  # the judged wingbeats' rises kept: CONFIRM_AFTER_IMPACT_S and more
 
 
 def split_of(wing: WingStats) -> float:
@@ -59,8 +64,9 @@ class Perception:
     are kept from the ground detector. ``record=True`` keeps every wingbeat in
     :attr:`history`. ``mounted``: the body is held (a test stand), and strikes are judged by the
     package's fitted strike classifier, which was fitted there (in flight: by the hand-set
-    rules). A ``reference`` is
-    fed and used as :meth:`update` says."""
+    rules). A ``direction_model`` (:mod:`flapnav.flight.direction`) gives each collision
+    event its direction once the body's response is in, and drops the events it finds no
+    wall in. A ``reference`` is fed and used as :meth:`update` says."""
 
     def __init__(
         self,
@@ -72,17 +78,13 @@ class Perception:
         flight_model: FlightModel | None = None,
         record: bool = False,
         mounted: bool = False,
+        direction_model: DirectionModel | None = None,
         strike_like_rise: float = 0.5,
         range_margin_v: float = 0.25,
         max_split: float = 0.03,
         settle_wingbeats: int = 4,
-        touch_lookback_s: float = 3.0,
-        touch_hold_s: float = 0.1,
     ) -> None:
-        self.touch_lookback_s = touch_lookback_s
-        self.touch_hold_s = touch_hold_s
         self._pending: list[tuple[CollisionEvent, float]] = []
-        self._gyro = False
         ground = ground or GroundCalibration.default()
         bounds = bounds or WallBounds.default()
         self.tracker = tracker or WingbeatTracker()
@@ -95,8 +97,12 @@ class Perception:
             model=flight_model or FlightModel.default(),
             strike_model=StrikeModel.default() if mounted else None,
         )
-        history_s = touch_lookback_s + CONFIRM_AFTER_IMPACT_S + touch_hold_s
+        history_s = LOOKBACK_S + CONFIRM_AFTER_IMPACT_S
         self.body = BodyRates(history_s=history_s)
+        self.motion = MotionHistory(history_s=history_s)
+        self.direction_model = direction_model
+        self._rise_history: deque[tuple[float, dict]] = deque(maxlen=RISE_HISTORY_WINGBEATS)
+        self.dropped_events: list[CollisionEvent] = []
         self.gusts = GustDetector(bounds)
         self.strike_like_rise = strike_like_rise
         self.voltage_range_v = (
@@ -125,17 +131,22 @@ class Perception:
         gyro_x_rad_s: float = math.nan,
         gyro_y_rad_s: float = math.nan,
         gyro_z_rad_s: float = math.nan,
+        mocap_x_m: float = math.nan,
+        mocap_y_m: float = math.nan,
+        mocap_yaw_rad: float = math.nan,
     ) -> list[Event]:
         """Take one sample; the events it confirmed. With a ``reference``, a positive
         ``reference_clearance_chords`` (c̄) feeds the wingbeat to it and to no detector, 0
         to neither; nothing is sensed before it has a wingbeat, every later wingbeat is
-        corrected by it. Without gyro rates (NaN), strikes are judged by the drive alone.
+        corrected by it. Without gyro rates (NaN), strikes are judged by the drive alone; a
+        motion-capture sample (position and heading, NaN: none arrived) is the body's motion.
         :attr:`sensed` says whether this call fed a wingbeat to the detectors."""
         self.sensed = False
         released: list[Event] = []
         if not math.isnan(gyro_x_rad_s):
             self.body.add(t_s, gyro_x_rad_s, gyro_y_rad_s, gyro_z_rad_s)
-            self._gyro = True
+        if not math.isnan(mocap_x_m):
+            self.motion.add(t_s, mocap_x_m, mocap_y_m, mocap_yaw_rad)
         if self._pending:
             released = self._release(t_s)
         stats = self.tracker.update(
@@ -160,7 +171,11 @@ class Perception:
     def update_frame(
         self, frame: SensorFrame, reference_clearance_chords: float = math.nan
     ) -> list[Event]:
-        gyro = frame.gyro_rad_s
+        gyro, position = frame.gyro_rad_s, frame.mocap_position_m
+        mocap = (math.nan,) * 3
+        if position is not None:
+            yaw = float(yaw_of_quat(*frame.mocap_quat_wxyz))
+            mocap = (float(position[0]), float(position[1]), yaw)
         return self.update(
             frame.t_s,
             frame.voltage_left_v,
@@ -169,6 +184,7 @@ class Perception:
             frame.current_right_a,
             reference_clearance_chords,
             *((math.nan,) * 3 if gyro is None else (float(g) for g in gyro)),
+            *mocap,
         )
 
     def calibrated(self, stats: WingbeatStats) -> bool:
@@ -219,7 +235,9 @@ class Perception:
         self.gusts.reference.ground_ratio = ratio
         t_end = stats.t_s
         rates = self.body.wingbeat_rates(t_end - stats.period_s, t_end)
-        self._pending += [(e, stats.period_s) for e in self.strikes.update(stats, rates)]
+        confirmed = self.strikes.update(stats, rates)
+        self._rise_history.append((t_end, dict(self.strikes.last_rises)))
+        self._pending += [(e, stats.period_s) for e in confirmed]
         released = self._release(t_end) if self._pending else []
         events: list[Event] = list(self.gusts.update(stats))
         rises = self.strikes.last_rises
@@ -239,39 +257,39 @@ class Perception:
         return released + events
 
     def flush(self) -> list[Event]:
-        """At the end of a recording: the collision events still held for the gyro, given
-        out with what it covered."""
+        """At the end of a recording: the collision events still held for the body's
+        response, judged on what the sensors covered."""
         return self._release(math.inf)
 
     def _release(self, t_s: float) -> list[Event]:
-        """The collision events held back until the gyro covered the roll after their first
-        counted wingbeat (at most ``touch_hold_s``; at once without a gyro), annotated
-        (:meth:`_touched`)."""
+        """The collision events held back until ``direction.SPAN_WINGBEATS`` after their first
+        counted wingbeat (the body's response to the touch), judged (:meth:`_judged`)."""
         ready, waiting = [], []
         for event, period in self._pending:
             impact = event.t_s if event.impact_t_s is None else event.impact_t_s
-            covered = t_s >= impact + self.body.turn_s(period)
-            late = t_s >= event.t_s + self.touch_hold_s
-            (ready if covered or late or not self._gyro else waiting).append((event, period))
+            (ready if t_s >= impact + SPAN_WINGBEATS * period else waiting).append((event, period))
         self._pending = waiting
-        released: list[Event] = [self._touched(e, period) for e, period in ready]
+        released: list[Event] = []
+        for event, period in ready:
+            judged = self._judged(event, period)
+            if judged is None:
+                self.dropped_events.append(event)
+            else:
+                released.append(judged)
         self.events += released
         return released
 
-    def _touched(self, event: CollisionEvent, period_s: float) -> CollisionEvent:
-        """The event with the touch that began it, looked for from ``touch_lookback_s``
-        before its first counted wingbeat to that wingbeat's end, where the gyro has samples
-        there."""
-        if event.impact_t_s is None:
-            return event
-        start = event.impact_t_s - period_s - self.touch_lookback_s
-        touch = self.body.touch(start, event.impact_t_s, period_s)
-        if touch is None:
-            return event
-        return replace(
-            event,
-            touch_t_s=touch.t_s,
-            yaw_step_rad_s=touch.yaw_step_rad_s,
-            roll_turns_rad_s=touch.roll_turns_rad_s,
-            pitch_turns_rad_s=touch.pitch_turns_rad_s,
+    def _judged(self, event: CollisionEvent, period_s: float) -> CollisionEvent | None:
+        """The event with its ``direction_features`` and, with a ``direction_model``, the
+        direction it finds most probable (None: it finds no wall)."""
+        impact = event.t_s if event.impact_t_s is None else event.impact_t_s
+        values = direction_features(
+            impact, period_s, event.direction.sweep, self._rise_history, self.body, self.motion
         )
+        event = replace(event, direction_features=tuple(float(v) for v in values))
+        if self.direction_model is None:
+            return event
+        direction, probability = self.direction_model.direction(values)
+        if direction is None:
+            return None
+        return replace(event, direction=direction, direction_probability=probability)

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -50,9 +50,17 @@ def strike_features(
 
 
 @dataclass(frozen=True)
-class StrikeModel:
-    """Standardisation (``mean``, ``scale``) and the logistic weights (``coefficients``:
-    classes × features, ``intercepts``: per class) of the fitted classifier."""
+class LogisticModel:
+    """A fitted classifier: standardisation (``mean``, ``scale``), optionally a hidden layer of
+    rectified units (``hidden_weights``: units × features, ``hidden_biases``), and the
+    multinomial logistic output (``coefficients``: classes × features or units,
+    ``intercepts``: per class). A subclass names its file format, ``FEATURES``, ``CLASSES``
+    and the package's data file. A feature that was not measured (NaN) counts as its mean."""
+
+    FORMAT: ClassVar[str]
+    FEATURES: ClassVar[tuple[str, ...]]
+    CLASSES: ClassVar[tuple[str, ...]]
+    DATA_FILE: ClassVar[str]
 
     mean: np.ndarray
     scale: np.ndarray
@@ -60,10 +68,16 @@ class StrikeModel:
     intercepts: np.ndarray
     source: str = ""
     report: Mapping[str, Any] | None = None
+    hidden_weights: np.ndarray | None = None
+    hidden_biases: np.ndarray | None = None
 
     def probabilities(self, features: np.ndarray) -> np.ndarray:
-        """The probability of each of ``CLASSES`` for one wingbeat's features."""
-        z = self.coefficients @ ((features - self.mean) / self.scale) + self.intercepts
+        """The probability of each of ``CLASSES`` for one sample's features."""
+        x = (np.asarray(features, dtype=float) - self.mean) / self.scale
+        x = np.where(np.isfinite(x), x, 0.0)
+        if self.hidden_weights is not None:
+            x = np.maximum(self.hidden_weights @ x + self.hidden_biases, 0.0)
+        z = self.coefficients @ x + self.intercepts
         z = np.exp(z - z.max())
         return z / z.sum()
 
@@ -71,18 +85,25 @@ class StrikeModel:
         """The most probable class and its probability."""
         p = self.probabilities(features)
         k = int(np.argmax(p))
-        return CLASSES[k], float(p[k])
+        return self.CLASSES[k], float(p[k])
 
     def as_json(self) -> dict[str, Any]:
+        hidden = {}
+        if self.hidden_weights is not None:
+            hidden = {
+                "hidden_weights": self.hidden_weights.tolist(),
+                "hidden_biases": self.hidden_biases.tolist(),
+            }
         return {
-            "format": FORMAT,
+            "format": self.FORMAT,
             "source": self.source,
-            "features": list(FEATURES),
-            "classes": list(CLASSES),
+            "features": list(self.FEATURES),
+            "classes": list(self.CLASSES),
             "mean": self.mean.tolist(),
             "scale": self.scale.tolist(),
             "coefficients": self.coefficients.tolist(),
             "intercepts": self.intercepts.tolist(),
+            **hidden,
             "report": dict(self.report or {}),
         }
 
@@ -90,20 +111,26 @@ class StrikeModel:
         write_json_atomic(path, self.as_json())
 
     @classmethod
-    def load(cls, path: str | Path) -> StrikeModel:
+    def load(cls, path: str | Path) -> LogisticModel:
         file = str(path)
         doc = read_json(path)
-        if doc.get("format") != FORMAT:
-            raise ConfigError(file, "format", f"must be {FORMAT!r}, got {doc.get('format')!r}")
-        for key, expected in (("features", FEATURES), ("classes", CLASSES)):
+        if doc.get("format") != cls.FORMAT:
+            raise ConfigError(file, "format", f"must be {cls.FORMAT!r}, got {doc.get('format')!r}")
+        for key, expected in (("features", cls.FEATURES), ("classes", cls.CLASSES)):
             if list(doc.get(key, ())) != list(expected):
                 raise ConfigError(file, key, f"must be {list(expected)}")
+        features, classes = len(cls.FEATURES), len(cls.CLASSES)
+        units = None
+        if "hidden_weights" in doc:
+            units = len(doc["hidden_weights"]) if isinstance(doc["hidden_weights"], list) else 0
         shapes = {
-            "mean": (len(FEATURES),),
-            "scale": (len(FEATURES),),
-            "coefficients": (len(CLASSES), len(FEATURES)),
-            "intercepts": (len(CLASSES),),
+            "mean": (features,),
+            "scale": (features,),
+            "coefficients": (classes, features if units is None else units),
+            "intercepts": (classes,),
         }
+        if units is not None:
+            shapes |= {"hidden_weights": (units, features), "hidden_biases": (units,)}
         arrays = {}
         for key, shape in shapes.items():
             try:
@@ -118,7 +145,16 @@ class StrikeModel:
         return cls(**arrays, source=str(doc.get("source", "")), report=doc.get("report"))
 
     @classmethod
-    def default(cls) -> StrikeModel:
-        """The package's model (``flapnav/data/strike_model.json``)."""
-        with resources.as_file(resources.files("flapnav") / "data" / "strike_model.json") as p:
+    def default(cls) -> LogisticModel:
+        """The package's model (``flapnav/data/`` ``DATA_FILE``)."""
+        with resources.as_file(resources.files("flapnav") / "data" / cls.DATA_FILE) as p:
             return cls.load(p)
+
+
+class StrikeModel(LogisticModel):
+    """The stand's per-wingbeat strike classifier (module docstring)."""
+
+    FORMAT: ClassVar[str] = FORMAT
+    FEATURES: ClassVar[tuple[str, ...]] = FEATURES
+    CLASSES: ClassVar[tuple[str, ...]] = CLASSES
+    DATA_FILE: ClassVar[str] = "strike_model.json"
