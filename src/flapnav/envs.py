@@ -34,6 +34,7 @@ from flapnav.params import RobotParams
 from flapnav.sim.kernel import COL
 from flapnav.sim.plant import Plant
 from flapnav.sim.randomize import randomize as randomize_params
+from flapnav.sim.runner import Runner
 from flapnav.world import World, load_world, surface_height_below
 
 ACTION_LOW = np.array(
@@ -154,6 +155,8 @@ class FlapnavEnv(gym.Env[np.ndarray, np.ndarray]):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         self.plant: Plant | None = None
         self.estimator: Estimator | None = None
+        self._runner: Runner | None = None
+        self._kinematics = WingKinematics(0.0)  # the last action's
         self._renderer = None
         self._camera = None
         self._t0_s = 0.0
@@ -197,11 +200,16 @@ class FlapnavEnv(gym.Env[np.ndarray, np.ndarray]):
         self._t0_s = 0.0
         rest: list[tuple[np.ndarray, np.ndarray]] = []
         off = MotorCommand(0.0, 0.0)
-        while self.plant.t_s < fp.estimator.rest_calibration_s - 1e-9 or not rest:
-            frame = self.plant.step(off)
+
+        def at_rest(frame: SensorFrame) -> bool:
+            """Sense the motionless robot; True once the rest calibration's time is up."""
             self._sense(frame)
             if frame.gyro_rad_s is not None and self.estimator.ready:
                 rest.append((frame.gyro_rad_s, frame.accel_m_s2))
+            return frame.t_s >= fp.estimator.rest_calibration_s - 1e-9 and bool(rest)
+
+        Runner(self.plant, lambda frame: off).run(off, after=at_rest)
+        self._runner = Runner(self.plant, self._drive)
         gyro = np.mean([g for g, _ in rest], axis=0)
         accel = np.mean([a for _, a in rest], axis=0)
         self.estimator.calibrate_at_rest(gyro, accel)
@@ -219,14 +227,9 @@ class FlapnavEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"not {action!r}"
             )
         a = np.clip(a, -1.0, 1.0)
-        kinematics = action_to_kinematics(a)
-        for _ in range(TICKS_PER_ACTION):
-            left, right = wing_voltages(
-                self._last_t_s + self._tick_dt_s, self._flap_hz, kinematics, clip=False
-            )
-            self._sense(plant.step(MotorCommand(left, right)))
-            if plant.diverged or plant.contacts.torso:
-                break
+        self._kinematics = action_to_kinematics(a)
+        first = self._command_after(self._last_t_s)
+        self._runner.run(first, TICKS_PER_ACTION, after=self._after_tick)
         t_s = plant.t_s - self._t0_s
         row = plant.row
         error_m = row[_TRUTH_POSITION] - self.target_m(t_s)
@@ -280,9 +283,27 @@ class FlapnavEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.plant is not None:
             self.plant.close()
             self.plant = None
+            self._runner = None
             if self._renderer is not None:
                 self._renderer.close()
                 self._renderer = None
+
+    def _command_after(self, t_s: float) -> MotorCommand:
+        """The agent's wing kinematics for the tick after the frame of time ``t_s``."""
+        left, right = wing_voltages(
+            t_s + self._tick_dt_s, self._flap_hz, self._kinematics, clip=False
+        )
+        return MotorCommand(left, right)
+
+    def _drive(self, frame: SensorFrame) -> MotorCommand:
+        """The runner's controller: the agent's kinematics held on."""
+        return self._command_after(frame.t_s)
+
+    def _after_tick(self, frame: SensorFrame) -> bool:
+        """Sense the frame; True once the plant diverged or the torso touched the world."""
+        self._sense(frame)
+        plant = self.plant
+        return plant.diverged or plant.contacts.torso
 
     def _sense(self, frame: SensorFrame) -> None:
         """What the flight software does with a frame: estimator, gyro filter, currents."""

@@ -9,9 +9,10 @@ body and the aerodynamics are live, no contacts.
 else; the same with MuJoCo's contacts disabled (``mjDSBL_CONTACT``: no collision detection,
 no contact forces) and with every constraint disabled (``mjDSBL_CONSTRAINT``: the wing
 pitch stops and stroke limits too), which split the bare step into collision, joint limits
-and the rest; (b) plant: ``Plant.step`` (aerodynamics with ground effect in the compiled callback,
-ground ray casts, motor currents, ADC, IMU, motion capture, contact bookkeeping) plus
-writing every tick's sensor and truth row to a Parquet log. Timings are medians over
+and the rest; (b) plant: ``Plant.step`` (aerodynamics with ground effect in the compiled
+callback, ground ray casts, motor currents, ADC, IMU, motion capture, contact bookkeeping)
+plus writing every tick's sensor and truth row to a Parquet log, stepped by the
+:class:`~flapnav.sim.runner.Runner` as every run is. Timings are medians over
 repeats, wall clock, one process (one core). (c) closed loop: a real hover flight (gravity
 on, take-off, hover, landing) with the flight software and the log, as `flapnav fly` runs it.
 (d) sweep throughput: the same randomised sweep on one worker and on all cores
@@ -31,11 +32,12 @@ import mujoco
 import numpy as np
 
 from flapnav.flight.waveform import WingKinematics, wing_voltages
-from flapnav.frames import MotorCommand
+from flapnav.frames import MotorCommand, SensorFrame
 from flapnav.logs import LogWriter
 from flapnav.params import RobotParams
 from flapnav.sim.model import build_mjcf
 from flapnav.sim.plant import ROW_COLUMNS, Plant
+from flapnav.sim.runner import Runner
 from flapnav.world import load_world
 
 BENCH_VOLTAGE_V = 9.0
@@ -120,11 +122,17 @@ def _plant(world, params: RobotParams, volts: np.ndarray, log_dir: Path, seed: i
     ):
         plant.data.qpos[2] += BENCH_ALTITUDE_M
         mujoco.mj_forward(plant.model, plant.data)
-        step, append, row = plant.step, log.append, plant.row
-        start = time.perf_counter()
-        for vl, vr in volts:
-            step(MotorCommand(vl, vr))
+        append, row, following = log.append, plant.row, iter(volts[1:])
+
+        def control(frame: SensorFrame) -> MotorCommand:
+            vl, vr = next(following, (0.0, 0.0))
+            return MotorCommand(vl, vr)
+
+        def after(frame: SensorFrame) -> None:
             append(row)
+
+        start = time.perf_counter()
+        Runner(plant, control).run(MotorCommand(*volts[0]), len(volts), after=after)
         log.close()
         return time.perf_counter() - start
 

@@ -31,14 +31,15 @@ from flapnav.flight.calibration import (
     LinearFit,
     WallBounds,
 )
-from flapnav.flight.waveform import WingKinematics, wing_voltages
+from flapnav.flight.waveform import WingKinematics
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatTracker
-from flapnav.frames import MotorCommand
+from flapnav.frames import SensorFrame
 from flapnav.logs import write_json_atomic
 from flapnav.params import RobotParams
 from flapnav.rundir import claim_output_dir
 from flapnav.sim.kernel import COL
-from flapnav.sim.rig import StandConfig, stand_plant
+from flapnav.sim.rig import CosineDrive, StandConfig, stand_plant, tick_loads_n
+from flapnav.sim.runner import Runner
 
 GROUND_CLEARANCES_CHORDS = (
     15.0, 10.0, 7.0, 6.0, 5.5, 5.0, 4.75, 4.5, 4.25, 4.0, 3.8, 3.6, 3.5, 3.4, 3.3, 3.2, 3.1,
@@ -128,7 +129,7 @@ def measure_point(
     """Run one stand point (see the module docstring)."""
     params = params or RobotParams()
     frequency = params.sim.flap_frequency_hz
-    kinematics = WingKinematics(voltage_v, bias_v=bias_v)
+    drive = CosineDrive(frequency, WingKinematics(voltage_v, bias_v=bias_v))
     config = StandConfig(
         voltage_v, clearance_chords, wall_side=wall_side, wall_distance_m=wall_distance_m
     )
@@ -142,20 +143,21 @@ def measure_point(
         row = plant.row
         c_left, c_right = COL["contact_wing_left"], COL["contact_wing_right"]
         max_ticks = math.ceil((wanted + settle_wingbeats + 4) / frequency / plant.tick_dt_s)
-        for _ in range(max_ticks):
-            vl, vr = wing_voltages(plant.t_s, frequency, kinematics)
-            plant.aero.reset_accumulators()
-            frame = plant.step(MotorCommand(vl, vr))
-            lift, drag_l, drag_r, steps = plant.aero.accumulated()
-            lift_sum += lift / steps
-            drag_sum += (drag_l + drag_r) / steps
+
+        def after(frame: SensorFrame) -> bool:
+            """Sum the tick into its wingbeat; at a wingbeat's end keep its row; True once
+            ``wanted`` rows are kept."""
+            nonlocal contacts, lift_sum, drag_sum, ticks_in_beat, recorded_ticks
+            lift, drag = tick_loads_n(plant)
+            lift_sum += lift
+            drag_sum += drag
             ticks_in_beat += 1
             stats = tracker.update_frame(frame)
             if tracker.wingbeats > settle_wingbeats:
                 contacts += (row[c_left], row[c_right])
                 recorded_ticks += 1
             if stats is None:
-                continue
+                return False
             if stats.index >= settle_wingbeats:
                 halves = [stats.wing(w).half(h).mean_current_a for w in Wing for h in HalfStroke]
                 rows.append(
@@ -169,8 +171,10 @@ def measure_point(
                 )
             lift_sum = drag_sum = 0.0
             ticks_in_beat = 0
-            if len(rows) >= wanted:
-                break
+            return len(rows) >= wanted
+
+        plant.aero.reset_accumulators()
+        Runner(plant, drive).run(drive.at(plant.t_s), max_ticks, after=after)
     if len(rows) < wanted:
         raise RuntimeError(
             f"stand at {voltage_v:g} V, {clearance_chords} c̄, wall {wall_side}: "

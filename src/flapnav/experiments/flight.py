@@ -1,11 +1,11 @@
 """`flapnav fly`: one flight of the simulated robot with its flight software, and its run folder.
 
-The loop is the design's onboard tick: plant.step (sensors) → flight software (estimate,
-mission, control) → next drive voltages; every tick's row (sensor samples, truth, estimates,
-commands) goes to the Parquet log. The flight stops at the goal, the time limit, a crash
-(the torso touching the world, or the body tipped past 90°), numeric divergence, or Ctrl-C;
-whatever stops it, the run folder is completed: metrics.json (with the status), log.parquet,
-map.json, world.toml, figures.
+The loop (:class:`~flapnav.sim.runner.Runner`) is the design's onboard tick: plant.step
+(sensors) → flight software (estimate, mission, control) → next drive voltages; every tick's
+row (sensor samples, truth, estimates, commands) goes to the Parquet log. The flight stops
+at the goal, the time limit, a crash (the torso touching the world, or the body tipped past
+90°), numeric divergence, or Ctrl-C; whatever stops it, the run folder is completed:
+metrics.json (with the status), log.parquet, map.json, world.toml, figures.
 """
 
 from __future__ import annotations
@@ -32,13 +32,14 @@ from flapnav.flight.mission import Mission, MissionPlan, Phase
 from flapnav.flight.perception import Perception
 from flapnav.flight.reference import FlightReference
 from flapnav.flight.software import FLIGHT_COLUMNS, FlightSoftware
-from flapnav.frames import MotorCommand
+from flapnav.frames import MotorCommand, SensorFrame
 from flapnav.logs import LogWriter, write_json_atomic
 from flapnav.params import RobotParams, rest_stroke_plane_height_m
 from flapnav.params_check import check_params, check_seed
 from flapnav.rundir import claim_output_dir
 from flapnav.sim.plant import ROW_COLUMNS, Plant
 from flapnav.sim.randomize import randomize
+from flapnav.sim.runner import Runner
 from flapnav.world import World
 
 LOG_COLUMNS = ROW_COLUMNS + FLIGHT_COLUMNS
@@ -174,36 +175,33 @@ def fly(
         if options.hover_s is not None
         else world.mission.time_limit_s
     )
-    status = Status.TIME_LIMIT
     failure: Exception | None = None
     row = np.zeros(len(LOG_COLUMNS))
     n_plant = len(ROW_COLUMNS)
     wall_start = time.perf_counter()
     plant = Plant(world, params, rng=rng)
     log = LogWriter(out_dir / "log.parquet", LOG_COLUMNS, checkpoint_rows=CHECKPOINT_ROWS)
-    ticks = 0
+    runner = Runner(plant, software.step)
     bar = _FlightProgress(world.name, time_limit, plant.tick_dt_s, options.progress)
+    plant_row, software_row, append = plant.row, software.row, log.append
+
+    def after(frame: SensorFrame) -> Status | None:
+        """Log the tick's row; how the flight ended if it did."""
+        row[:n_plant] = plant_row
+        row[n_plant:] = software_row
+        append(row)
+        if plant.diverged:
+            return Status.DIVERGED
+        if plant.contacts.torso or _tipped_over(plant_row):
+            return Status.CRASHED
+        if mission.done_for_s(frame.t_s) >= SETTLE_AFTER_LANDING_S:
+            return Status.REACHED_GOAL if mission.reached_goal else Status.TIME_LIMIT
+        return None
+
     try:
-        command = MotorCommand(0.0, 0.0)
         max_ticks = math.ceil(time_limit / plant.tick_dt_s)
-        plant_row, software_row = plant.row, software.row
-        for ticks in range(1, max_ticks + 1):
-            if ticks % PROGRESS_TICKS == 0:
-                bar.update(ticks)
-            frame = plant.step(command)
-            command = software.step(frame)
-            row[:n_plant] = plant_row
-            row[n_plant:] = software_row
-            log.append(row)
-            if plant.diverged:
-                status = Status.DIVERGED
-                break
-            if plant.contacts.torso or _tipped_over(plant_row):
-                status = Status.CRASHED
-                break
-            if mission.done_for_s(frame.t_s) >= SETTLE_AFTER_LANDING_S:
-                status = Status.REACHED_GOAL if mission.reached_goal else Status.TIME_LIMIT
-                break
+        ended = runner.run(MotorCommand(0.0, 0.0), max_ticks, after=after, progress=bar.update)
+        status = Status.TIME_LIMIT if ended is None else ended
     except KeyboardInterrupt:
         status = Status.INTERRUPTED
     except Exception as error:  # a bug must not cost the run folder: record it, then raise
@@ -215,7 +213,7 @@ def fly(
         table = log.to_table()
         log.close()
     wall = time.perf_counter() - wall_start
-    flight_time = ticks * plant.tick_dt_s
+    flight_time = runner.ticks * plant.tick_dt_s
     columns = {name: table.column(name).to_numpy() for name in table.column_names}
     if status in (Status.REACHED_GOAL, Status.TIME_LIMIT):
         status = truthful_outcome(columns, plan, status)
@@ -247,9 +245,6 @@ def fly(
     if failure is not None:
         raise failure
     return FlightResult(status, metrics, out_dir, columns)
-
-
-PROGRESS_TICKS = 2000  # the progress line moves once per simulated second
 
 
 class _FlightProgress:

@@ -23,11 +23,12 @@ from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.events import ClearanceEstimate, Event
 from flapnav.flight.perception import Perception
 from flapnav.flight.strike_model import FEATURES, FREE
-from flapnav.flight.waveform import WingKinematics, wing_voltages
-from flapnav.frames import SENSOR_COLUMNS, MotorCommand, frame_to_row
+from flapnav.flight.waveform import WingKinematics
+from flapnav.frames import SENSOR_COLUMNS, SensorFrame, frame_to_row
 from flapnav.params import RobotParams
 from flapnav.sim.kernel import COL
-from flapnav.sim.rig import StandConfig, stand_plant
+from flapnav.sim.rig import CosineDrive, StandConfig, stand_plant
+from flapnav.sim.runner import Runner
 
 WIND_FROM = {  # side the wind blows from → air velocity direction (world = body on the stand)
     "front": (-1.0, 0.0, 0.0),
@@ -102,19 +103,25 @@ def run_stand_trial(
     contacts = [0, 0]
     rows = []
     touching: list[tuple[float, bool]] = []  # with labels: (t_s, a wing on the wall) per tick
+    drive = CosineDrive(frequency, kinematics)
     with stand_plant(config, params, np.random.default_rng(seed)) as plant:
         ticks = math.ceil(trial.wingbeats / frequency / plant.tick_dt_s)
         c_left, c_right = COL["contact_wing_left"], COL["contact_wing_right"]
         blowing = False
-        for _ in range(ticks):
-            t = plant.t_s
+        t = plant.t_s  # the start of the tick being stepped
+
+        def blow() -> None:
+            """The wind of the trial's window for the tick starting at ``t``."""
+            nonlocal blowing
             if wind is not None:
                 inside = trial.wind_start_s <= t < trial.wind_start_s + trial.wind_duration_s
                 if inside != blowing:
                     plant.set_wind_m_s(wind if inside else np.zeros(3))
                     blowing = inside
-            vl, vr = wing_voltages(t, frequency, kinematics)
-            frame = plant.step(MotorCommand(vl, vr))
+
+        def after(frame: SensorFrame) -> None:
+            """Count the truth's contacts, feed perception, keep the row; the next tick's wind."""
+            nonlocal t
             contacts[0] += plant.row[c_left] > 0.5
             contacts[1] += plant.row[c_right] > 0.5
             if labels:
@@ -124,6 +131,11 @@ def run_stand_trial(
                 row = np.empty(len(SENSOR_COLUMNS))
                 frame_to_row(frame, row)
                 rows.append(row)
+            t = frame.t_s
+            blow()
+
+        blow()
+        Runner(plant, drive).run(drive.at(t), ticks, after=after)
         duration = plant.t_s
     perception.flush()
     features, names = (_labelled(perception, trial, touching)) if labels else (None, None)

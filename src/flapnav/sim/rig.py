@@ -24,10 +24,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flapnav.flight.waveform import WingKinematics, wing_voltages
-from flapnav.frames import MotorCommand
+from flapnav.frames import MotorCommand, SensorFrame
 from flapnav.params import RobotParams
 from flapnav.sim.model import ExtraBox, StandMount
 from flapnav.sim.plant import Plant
+from flapnav.sim.runner import Runner
 
 WALL_SIDES = (
     "front",
@@ -117,58 +118,103 @@ def stand_plant(config: StandConfig, params: RobotParams, rng: np.random.Generat
     )
 
 
+@dataclass(frozen=True, slots=True)
+class CosineDrive:
+    """The stand's open-loop controller: each tick holds the cosine's voltages at the tick's
+    start (a frame's time is the next tick's start)."""
+
+    frequency_hz: float
+    kinematics: WingKinematics
+
+    def at(self, t_s: float) -> MotorCommand:
+        """The command held through the tick that starts at ``t_s``."""
+        return MotorCommand(*wing_voltages(t_s, self.frequency_hz, self.kinematics))
+
+    def __call__(self, frame: SensorFrame) -> MotorCommand:
+        return self.at(frame.t_s)
+
+
+def tick_loads_n(plant: Plant) -> tuple[float, float]:
+    """The last tick's mean lift and mean wing drag (both wings summed), N, then a fresh
+    sum for the next tick (reset ``plant.aero``'s sums once before the first)."""
+    aero = plant.aero
+    lift, drag_l, drag_r, steps = aero.accumulated()
+    aero.reset_accumulators()
+    return lift / steps, (drag_l + drag_r) / steps
+
+
+_TICK_COLUMNS = (
+    "t_s",
+    "lift_n",
+    "drag_n",
+    "current_left_a",
+    "current_right_a",
+    "voltage_left_v",
+    "voltage_right_v",
+    "stroke_left_rad",
+    "stroke_right_rad",
+    "pitch_left_rad",
+    "pitch_right_rad",
+)
+
+
+class _StandRecorder:
+    """The controller of a stand run: records the tick just stepped (``_TICK_COLUMNS``, the
+    tick's start time and the voltages it held), then answers with the drive's next command.
+    ``done``: the ticks recorded."""
+
+    def __init__(self, plant: Plant, drive: CosineDrive, ticks: int) -> None:
+        self.columns = {name: np.zeros(ticks) for name in _TICK_COLUMNS}
+        self.done = 0
+        self._plant, self._drive = plant, drive
+        self._qpos, self._index = plant.data.qpos, plant.index
+        self._t_s = plant.t_s  # the start of the tick being stepped
+        self._command: MotorCommand | None = None  # and the command it holds
+
+    def start(self) -> MotorCommand:
+        """The first tick's command."""
+        self._plant.aero.reset_accumulators()
+        self._command = self._drive.at(self._t_s)
+        return self._command
+
+    def __call__(self, frame: SensorFrame) -> MotorCommand:
+        columns, k, qpos, index = self.columns, self.done, self._qpos, self._index
+        lift, drag = tick_loads_n(self._plant)
+        columns["t_s"][k] = self._t_s
+        columns["lift_n"][k] = lift
+        columns["drag_n"][k] = drag
+        columns["current_left_a"][k] = frame.current_left_a
+        columns["current_right_a"][k] = frame.current_right_a
+        columns["voltage_left_v"][k] = self._command.voltage_left_v
+        columns["voltage_right_v"][k] = self._command.voltage_right_v
+        columns["stroke_left_rad"][k] = qpos[index.stroke_qpos[0]]
+        columns["stroke_right_rad"][k] = qpos[index.stroke_qpos[1]]
+        columns["pitch_left_rad"][k] = qpos[index.pitch_qpos[0]]
+        columns["pitch_right_rad"][k] = qpos[index.pitch_qpos[1]]
+        self.done = k + 1
+        self._t_s = frame.t_s
+        self._command = self._drive(frame)
+        return self._command
+
+
 def run_stand(
     config: StandConfig, params: RobotParams | None = None, *, rng: np.random.Generator
 ) -> StandResult:
     """Drive the mounted robot open loop; per-wingbeat statistics and a one-wingbeat trace."""
     params = params or RobotParams()
     frequency = config.frequency_hz or params.sim.flap_frequency_hz
-    kinematics = WingKinematics(config.voltage_v)
+    drive = CosineDrive(frequency, WingKinematics(config.voltage_v))
     with stand_plant(config, params, rng) as plant:
         ticks_total = math.ceil(config.wingbeats / frequency / plant.tick_dt_s)
-        columns = {
-            name: np.zeros(ticks_total)
-            for name in (
-                "t_s",
-                "lift_n",
-                "drag_n",
-                "current_left_a",
-                "current_right_a",
-                "voltage_left_v",
-                "voltage_right_v",
-                "stroke_left_rad",
-                "stroke_right_rad",
-                "pitch_left_rad",
-                "pitch_right_rad",
-            )
-        }
-        index = plant.index
-        qpos = plant.data.qpos
-        done = 0
+        recorder = _StandRecorder(plant, drive, ticks_total)
         try:
-            for k in range(ticks_total):
-                t = plant.t_s
-                vl, vr = wing_voltages(t, frequency, kinematics)
-                plant.aero.reset_accumulators()
-                frame = plant.step(MotorCommand(vl, vr))
-                lift, drag_l, drag_r, steps = plant.aero.accumulated()
-                columns["t_s"][k] = t
-                columns["lift_n"][k] = lift / steps
-                columns["drag_n"][k] = (drag_l + drag_r) / steps
-                columns["current_left_a"][k] = frame.current_left_a
-                columns["current_right_a"][k] = frame.current_right_a
-                columns["voltage_left_v"][k] = vl
-                columns["voltage_right_v"][k] = vr
-                columns["stroke_left_rad"][k] = qpos[index.stroke_qpos[0]]
-                columns["stroke_right_rad"][k] = qpos[index.stroke_qpos[1]]
-                columns["pitch_left_rad"][k] = qpos[index.pitch_qpos[0]]
-                columns["pitch_right_rad"][k] = qpos[index.pitch_qpos[1]]
-                done = k + 1
+            Runner(plant, recorder).run(recorder.start(), ticks_total)
         except KeyboardInterrupt:  # a stop request: the finished wingbeats are kept
             interrupted = True
         else:
             interrupted = False
-    columns = {name: values[:done] for name, values in columns.items()}
+    done = recorder.done
+    columns = {name: values[:done] for name, values in recorder.columns.items()}
     # each tick covers [t, t + dt); a wingbeat is not a whole number of ticks, so each
     # tick counts toward a wingbeat by the fraction of it inside that wingbeat
     dt = plant.tick_dt_s
