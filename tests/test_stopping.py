@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import time
+import weakref
 
 import pytest
 
@@ -28,13 +29,15 @@ def _signal_at_tick(monkeypatch, signum: int, tick: int, flight: int = 0) -> Non
     """Send ``signum`` to this process from inside the ``tick``-th step of the flight
     software of the ``flight``-th flight (0: the first) this process flies."""
     original = FlightSoftware.step
-    order: dict[int, int] = {}  # flight software → its flight's index
-    ticks: dict[int, int] = {}
+    flights: list[weakref.ref] = []  # each flight's software (a freed one's id is reused)
+    ticks = [0]  # steps of the latest flight's software
 
     def step(self, frame):
-        order.setdefault(id(self), len(order))
-        ticks[id(self)] = ticks.get(id(self), 0) + 1
-        if order[id(self)] == flight and ticks[id(self)] == tick:
+        if not flights or flights[-1]() is not self:
+            flights.append(weakref.ref(self))
+            ticks[0] = 0
+        ticks[0] += 1
+        if len(flights) - 1 == flight and ticks[0] == tick:
             os.kill(os.getpid(), signum)
         return original(self, frame)
 
