@@ -140,6 +140,9 @@ def _cmd_fly(args: argparse.Namespace) -> int:
         results = fly_many(world, out, args.flights, options, params)
         statuses = ", ".join(r.status.value for r in results)
         print(f"{world.name}: {args.flights} flights ({statuses}); merged map in {out}")
+        for k, r in enumerate(results):
+            strikes = r.metrics.get("collisions_detected")
+            print(f"  flight {k}: {r.metrics['flight_time_s']:.1f} s, {strikes} strikes")
         done = all(r.status == Status.REACHED_GOAL for r in results)
         return 0 if done else EXIT_FLIGHT_FAILED
     result = fly(world, out, options, params)

@@ -86,15 +86,20 @@ def flight_figures(
     plan: MissionPlan,
     out: Path,
     flight_map: dict | None = None,
+    planned_m: np.ndarray | None = None,
 ):
-    """Write trajectory.png (with the map), attitude.png, currents.png, voltages.png and
-    altitude.png; return their paths."""
+    """Write trajectory.png (with the map and ``planned_m``, the last route the robot
+    planned), attitude.png, currents.png, voltages.png and altitude.png; return their
+    paths."""
     t = log["t_s"]
     paths = []
     fig, (top, side) = plt.subplots(2, 1, figsize=(8, 8))
     draw_world(top, world, "top")
     route = np.array(plan.route_m)
     top.plot(route[:, 0], route[:, 1], "k--", lw=1, label="route")
+    if planned_m is not None and len(planned_m) > 2:
+        top.plot(planned_m[:, 0], planned_m[:, 1], ":", color="tab:purple", lw=1.2,
+                 label="last planned route")  # fmt: skip
     top.plot(log["x_m"], log["y_m"], **TRUTH_STYLE, label="truth")
     top.plot(log["est_x_m"], log["est_y_m"], **ESTIMATE_STYLE, label="estimate")
     top.set_aspect("equal", adjustable="datalim")

@@ -93,9 +93,19 @@ class FlightOptions:
     time_limit_s: float | None = None  # default: the world's mission time limit
     figures: bool = True
     progress: bool = False  # a progress line on stderr (simulated seconds) while flying
+    # points (x, y, m) the robot felt on earlier flights in this world: its map to start from
+    felt_m: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
         check_seed(self.seed, "FlightOptions")
+        try:
+            felt = np.asarray(self.felt_m, dtype=float).reshape(-1, 2)
+        except (TypeError, ValueError):
+            felt = None
+        if felt is None or not np.isfinite(felt).all():
+            raise ConfigError(
+                "FlightOptions", "felt_m", f"must be (x, y) points in m, not {self.felt_m!r}"
+            )
         for key in ("hover_s", "time_limit_s"):
             value = getattr(self, key)
             if value is not None and not (
@@ -140,7 +150,11 @@ def mission_plan(world: World, options: FlightOptions) -> MissionPlan:
             final_hover_s=options.hover_s,
             **geometry,
         )
-    return MissionPlan(tuple(tuple(p) for p in mission.route_m()), **geometry)
+    route = tuple(tuple(p) for p in mission.route_m())
+    # given only a goal, the robot finds its own way around what it feels
+    return MissionPlan(
+        route, replan=options.sense and len(route) == 2, felt_m=options.felt_m, **geometry
+    )
 
 
 def fly(
@@ -242,7 +256,8 @@ def fly(
     metrics.update(map_metrics(flight_map, world))
     write_json_atomic(out_dir / "map.json", flight_map)
     if options.figures:
-        flight_figures(columns, world, plan, out_dir, flight_map)
+        planned = mission.route_m if plan.replan else None
+        flight_figures(columns, world, plan, out_dir, flight_map, planned)
     write_json_atomic(out_dir / "metrics.json", metrics)  # last: its presence means complete
     if failure is not None:
         raise failure
@@ -322,19 +337,22 @@ def fly_many(
     options: FlightOptions | None = None,
     params: RobotParams | None = None,
 ) -> list[FlightResult]:
-    """Several flights in one world (seeds seed, seed+1, ...), each in out_dir/flight-K/, and
-    their merged map (map.json) and its figure (merged_map.png) in out_dir."""
+    """Several flights in one world (seeds seed, seed+1, ...), each in out_dir/flight-K/, each
+    starting from the map of the ones before (their obstacle points: a robot given only a
+    goal plans its route around them); their merged map (map.json), its figure
+    (merged_map.png) and each flight's time and strikes (metrics.json) in out_dir."""
     from dataclasses import replace as _replace
 
     options = options or FlightOptions()
     out_dir = claim_output_dir(out_dir, "flights")
-    results = []
+    results, maps = [], []
     for k in range(flights):
-        flight_options = _replace(options, seed=options.seed + k)
+        felt = tuple((o["x"], o["y"]) for m in maps for o in m["obstacles"])
+        flight_options = _replace(options, seed=options.seed + k, felt_m=options.felt_m + felt)
         results.append(fly(world, out_dir / f"flight-{k}", flight_options, params))
+        maps.append(json.loads((results[-1].out_dir / "map.json").read_text()))
         if results[-1].status == Status.INTERRUPTED:
             break  # a stop request ends the whole command, not just this flight
-    maps = [json.loads((r.out_dir / "map.json").read_text()) for r in results]
     write_json_atomic(out_dir / "map.json", merge_maps(maps))
     world.write_copy(out_dir / "world.toml")
     merged_map_figure(world, maps, out_dir / "merged_map.png")
@@ -345,6 +363,9 @@ def fly_many(
             "flown": len(results),
             "statuses": [r.status.value for r in results],
             "reached_goal": sum(r.status == Status.REACHED_GOAL for r in results),
+            "flight_times_s": [r.metrics.get("flight_time_s") for r in results],
+            "route_times_s": [r.metrics.get("main_phase_s") for r in results],
+            "strikes": [len(m["obstacles"]) for m in maps],
             "world": world.name,
             "version": flapnav.__version__,
         },

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.cluster.hierarchy import fcluster, linkage
+
+from flapnav.flight.planner import felt_contours
 
 CLUSTER_DISTANCE_M = 0.08  # strike points closer than this belong to one surface
 
@@ -20,19 +21,7 @@ def merge_maps(maps: list[dict]) -> dict:
 
 
 def obstacle_contours(obstacles: list[dict]) -> list[np.ndarray]:
-    """Polylines (x, y) through clusters of strike points, ordered along each cluster's
-    principal direction: the walls as the wings felt them."""
-    if len(obstacles) < 2:
-        return []
-    xy = np.array([[o["x"], o["y"]] for o in obstacles])
-    labels = fcluster(linkage(xy, method="single"), CLUSTER_DISTANCE_M, criterion="distance")
-    contours = []
-    for label in np.unique(labels):
-        cluster = xy[labels == label]
-        if len(cluster) < 2:
-            continue
-        centred = cluster - cluster.mean(axis=0)
-        _, _, vt = np.linalg.svd(centred, full_matrices=False)
-        order = np.argsort(centred @ vt[0])
-        contours.append(cluster[order])
-    return contours
+    """Polylines (x, y) through clusters of strike points (of two or more), ordered along
+    each cluster's principal direction: the walls as the wings felt them."""
+    xy = np.array([[o["x"], o["y"]] for o in obstacles]).reshape(-1, 2)
+    return [c for c in felt_contours(xy, CLUSTER_DISTANCE_M) if len(c) >= 2]

@@ -14,7 +14,7 @@ import collections
 import enum
 import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -27,6 +27,7 @@ from flapnav.flight.navigation import (
     TerrainParams,
     WallAvoider,
 )
+from flapnav.flight.planner import PlannerParams, plan_route
 
 TOUCHDOWN_MARGIN_M = 0.003  # back within this of the resting height: landed
 HELD_UP_M = 0.015  # this far above a descending reference, the robot is standing on something
@@ -77,6 +78,11 @@ class MissionPlan:
     avoid_walls: bool = False
     terrain: TerrainParams = field(default_factory=TerrainParams)
     avoid: AvoidParams = field(default_factory=AvoidParams)
+    # given only the goal: after each strike the route is planned again around every point
+    # felt (flapnav.flight.planner), in place of shifting the given route sideways
+    replan: bool = False
+    planner: PlannerParams = field(default_factory=PlannerParams)
+    felt_m: tuple[tuple[float, float], ...] = ()  # points felt before this flight (its map)
 
 
 class Mission:
@@ -99,7 +105,9 @@ class Mission:
         self.reached_goal = False
         self._t_goal = 0.0
         self.terrain = TerrainFollower(plan.terrain, plan.chord_m)
-        self.avoider = WallAvoider(plan.avoid)
+        self.avoider = WallAvoider(replace(plan.avoid, shift_m=0.0) if plan.replan else plan.avoid)
+        self.felt_m: list[tuple[float, float]] = list(plan.felt_m)
+        self.replans = 0
         self._position = np.zeros(3)
         # the last 1.6 s of estimated positions (control ticks), for placing strikes
         self._track: collections.deque[tuple[float, np.ndarray]] = collections.deque(maxlen=800)
@@ -117,7 +125,30 @@ class Mission:
         _, travel = self._point(self.progress_m)
         since = event.t_s if event.impact_t_s is None else event.impact_t_s - IMPACT_MARGIN_S
         path = [p for t, p in self._track if t >= since] or [self._position]
-        return self.avoider.on_collision(event, np.array(path), travel, self.progress_m)
+        obstacle = self.avoider.on_collision(event, np.array(path), travel, self.progress_m)
+        if self.plan.replan and self.phase == Phase.ROUTE:
+            self.felt_m.append((obstacle.x_m, obstacle.y_m))
+            self._plan_from(self._position[:2])
+        return obstacle
+
+    def _plan_from(self, xy: np.ndarray) -> None:
+        """Plan the route from ``xy`` to the goal around every point felt (kept when no
+        route is found)."""
+        route = plan_route(xy, self._route[-1], self.felt_m, self.plan.planner)
+        if route is not None:
+            self._set_route(route)
+            self.replans += 1
+
+    @property
+    def route_m(self) -> np.ndarray:
+        """The route followed now (start or replanning point, waypoints…, goal)."""
+        return self._route.copy()
+
+    def _set_route(self, route_m: np.ndarray) -> None:
+        self._route = np.asarray(route_m, dtype=float)
+        lengths = np.linalg.norm(np.diff(self._route, axis=0), axis=1)
+        self._cumulative = np.concatenate(([0.0], np.cumsum(lengths)))
+        self.progress_m = 0.0
 
     # --- geometry -------------------------------------------------------------------------
     def _point(self, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -209,6 +240,8 @@ class Mission:
         if self.phase == Phase.HOVER:
             if tau >= plan.hover_s:
                 self._enter(Phase.ROUTE, t_s)
+                if plan.replan and self.felt_m:  # the map of earlier flights
+                    self._plan_from(self._hold_xy)
             return self._reference(self._hold_xy, self._z_reference(dt))
         if self.phase == Phase.ROUTE:
             return self._route_reference(t_s, dt, position_m)

@@ -1,0 +1,122 @@
+"""Goal-only navigation: the route planned around what the robot felt, and the mission that
+plans again after each strike and starts from an earlier flight's map."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from flapnav.config import ConfigError
+from flapnav.experiments.flight import FlightOptions
+from flapnav.flight.events import CollisionEvent, Direction
+from flapnav.flight.mission import Mission, MissionPlan, Phase
+from flapnav.flight.planner import PlannerParams, plan_route
+from flapnav.flight.wingbeat import HalfStroke
+
+CHORD = 0.0212
+CLEAR = PlannerParams().clear_m
+
+
+def _clearance(route: np.ndarray, felt: np.ndarray) -> float:
+    """The least distance from the route's legs (sampled every 5 mm) to a felt point."""
+    points = np.array(
+        [
+            a + t * (b - a)
+            for a, b in itertools.pairwise(route)
+            for t in np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(b - a) / 0.005)))
+        ]
+    )
+    return float(np.min(np.linalg.norm(points[:, None, :] - felt[None, :, :], axis=2)))
+
+
+def test_felt_points_near_each_other_are_one_wall_that_goes_on_past_them():
+    wall = np.array([(0.5, 0.0), (0.5, 0.1)])
+    # the way round passes the wall's ends extended by extend_m, not the points' discs alone
+    route = plan_route((0, 0.05), (1, 0.05), wall)
+    reach = 0.1 + PlannerParams().extend_m + CLEAR
+    assert route[:, 1].max() >= reach - 0.03 or route[:, 1].min() <= -(reach - 0.1) + 0.03
+    assert _clearance(route, np.array([(0.5, 0.1 + PlannerParams().extend_m)])) >= CLEAR - 0.03
+
+
+def test_nothing_felt_goes_straight_and_a_felt_wall_is_gone_round():
+    assert plan_route((0, 0), (1, 0), []).tolist() == [[0, 0], [1, 0]]
+    wall = np.array([(0.5, y) for y in np.arange(-0.2, 0.21, 0.05)])
+    route = plan_route((0, 0), (1, 0), wall)
+    assert route[0].tolist() == [0, 0] and route[-1].tolist() == [1, 0]
+    assert _clearance(route, wall) >= CLEAR - 0.02  # the grid's cell
+    assert np.abs(route[:, 1]).max() > 0.2 + CLEAR - 0.03  # round the wall's end
+    length = np.sum(np.linalg.norm(np.diff(route, axis=0), axis=1))
+    assert length < 1.0 + 2 * 0.35  # not a long way round
+
+
+def test_a_felt_corridor_is_flown_down_its_middle():
+    felt = np.array([(x, s * 0.1424) for x in np.arange(0.0, 0.61, 0.05) for s in (1, -1)])
+    route = plan_route((0.0, 0.03), (0.6, 0.0), felt)
+    assert _clearance(route, felt) >= 0.1424 - 0.035  # within 3.5 cm of the middle
+
+
+def test_a_gap_narrower_than_the_span_is_not_flown_and_no_way_is_none():
+    # a wall with a 10 cm gap: narrower than the robot's span, so the way round
+    wall = np.array(
+        [(0.5, y) for y in (*np.arange(-0.6, -0.04, 0.04), *np.arange(0.06, 0.6, 0.04))]
+    )
+    route = plan_route((0, 0), (1, 0), wall)
+    assert route is None or _clearance(route, wall) >= PlannerParams().min_clear_m - 0.02
+    walled_in = np.array([(1.0 + 0.05 * np.cos(a), 0.05 * np.sin(a)) for a in range(6)])
+    assert plan_route((0, 0), (1, 0), walled_in) is None  # the goal lies inside a felt wall
+
+
+def _plan(**kw) -> MissionPlan:
+    return MissionPlan(
+        route_m=((0.0, 0.0), (1.0, 0.0)),
+        cruise_speed_m_s=0.1,
+        clearance_m=3.3 * CHORD,
+        rest_stroke_plane_m=0.0405,
+        stroke_plane_offset_m=0.019,
+        chord_m=CHORD,
+        hover_s=0.0,
+        avoid_walls=True,
+        **kw,
+    )
+
+
+def _fly_to_route(mission: Mission, x: float = 0.0) -> float:
+    t = 0.0
+    while mission.phase != Phase.ROUTE:
+        mission.update(t, np.array([x, 0.0, 0.03]))
+        t += 0.002
+    return t
+
+
+def test_a_strike_replans_the_route_round_every_point_felt():
+    mission = Mission(_plan(replan=True))
+    t = _fly_to_route(mission)
+    position = np.array([0.43, 0.0, 0.05])
+    mission.update(t, position)
+    event = CollisionEvent(t, Direction.FRONT, 1.5, HalfStroke.FORWARD, 10, t - 0.05)
+    obstacle = mission.on_collision(event)
+    assert mission.felt_m == [(obstacle.x_m, obstacle.y_m)] and mission.replans == 1
+    route = mission._route
+    assert route[-1].tolist() == [1.0, 0.0]  # the goal stays
+    assert np.linalg.norm(route[0] - position[:2]) < 1e-9
+    assert _clearance(route[1:], np.array(mission.felt_m)) >= CLEAR - 0.03
+    assert mission.avoider.offset_m == 0.0  # the route moves, not an offset from it
+
+
+def test_a_given_route_is_shifted_not_replanned_and_an_earlier_map_is_planned_round():
+    mission = Mission(_plan())
+    t = _fly_to_route(mission)
+    event = CollisionEvent(t, Direction.FRONT, 1.5, HalfStroke.FORWARD, 10, t - 0.05)
+    mission.on_collision(event)
+    assert mission.replans == 0 and mission.avoider.offset_m != 0.0
+    wall = tuple((0.5, y) for y in np.arange(-0.1, 0.11, 0.05))
+    mission = Mission(_plan(replan=True, felt_m=wall))
+    _fly_to_route(mission)
+    assert mission.replans == 1 and len(mission._route) > 2
+
+
+def test_flight_options_check_the_map_points():
+    FlightOptions(felt_m=((0.1, 0.2),))
+    for bad in (((0.1,),), ((0.1, float("nan")),), "map"):
+        with pytest.raises(ConfigError, match="felt_m"):
+            FlightOptions(felt_m=bad)
