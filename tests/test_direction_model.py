@@ -153,3 +153,34 @@ def test_the_package_model_was_fitted_by_the_command_and_beats_the_detector():
     assert report["wall_right"]["n"] >= 300
     assert report["wall_right"]["ci95"][0] > 2 * report["detector_wall_right"]["ci95"][1]
     assert report["false_found"]["rate"] > 0.5
+
+
+@pytest.mark.slow
+def test_the_command_flies_labels_cross_validates_and_writes_a_model_perception_loads(tmp_path):
+    from flapnav.cli import main
+
+    out = tmp_path / "direction"
+    args = ["calibrate", "direction", "--out", str(out), "--flights-per-kind", "1"]
+    assert main([*args, "--battery-seeds", "1", "--workers", "2"]) == 0
+    model = DirectionModel.load(out / "direction_model.json")
+    assert model.source.startswith("flapnav calibrate direction")
+    assert model.hidden_weights.shape == (32, len(FEATURES))
+    report = json.loads((out / "direction_report.json").read_text())
+    assert report["events"] == sum(map(sum, report["confusion"])) > 20
+    assert (out / "direction_confusion.png").stat().st_size > 10_000
+    labels = sorted((out / "labels").glob("*.csv"))
+    assert len(labels) == 3 + 12  # three dev worlds, twelve battery flights
+    assert any(read_touch_labels(path) for path in labels)  # the walls were touched
+    assert (
+        main(
+            [
+                "calibrate",
+                "direction",
+                "--out",
+                str(tmp_path / "x"),
+                "--flights",
+                str(tmp_path / "none"),
+            ]
+        )
+        == 2
+    )

@@ -133,3 +133,49 @@ def test_sense_on_a_sensing_flights_log_gives_the_flights_events(
         assert event.t_s - 1e-9 <= t_logged <= out + 1e-3
     ground = [round(e.t_s, 4) for e in result.events if e.kind.value == "ground"]
     assert ground == [round(float(t), 4) for t in log["t_s"][log["event_ground"] > 0]]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sense_on_a_real_robot_style_csv_of_a_wall_flight_gives_the_flights_collisions(
+    seed: int, tmp_path: Path
+) -> None:
+    """A CSV with the robot's own sensors only (drive voltages, currents, IMU, motion
+    capture: no known-clearance marks, nothing of flapnav's) references itself from its
+    take-off over the pad and confirms the flight's collisions, give or take one."""
+    import csv
+
+    from flapnav.experiments.flight import FlightOptions, fly
+    from flapnav.logs import read_log
+    from flapnav.world import load_world
+
+    fly(load_world("wall"), tmp_path / "run", FlightOptions(seed=seed, sense=True, randomize=True))
+    log = read_log(tmp_path / "run" / "log.parquet", [*SENSOR_COLUMNS, "event_collision"])
+    online = int(np.sum(log["event_collision"] > 0))
+    path = tmp_path / "robot.csv"
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(SENSOR_COLUMNS)
+        for row in zip(*(log[name] for name in SENSOR_COLUMNS), strict=True):
+            writer.writerow(["" if not np.isfinite(v) else f"{v:.7g}" for v in row])
+    result = sense(path, tmp_path / "out")
+    offline = sum(e.kind.value == "collision" for e in result.events)
+    assert online >= 1
+    assert abs(offline - online) <= 1
+
+
+def test_pad_marks_know_the_clearance_of_a_steady_hover_over_the_pad_until_it_leaves() -> None:
+    from flapnav.flight.reference import pad_marks
+
+    t = np.arange(0.0, 4.0, 0.0005)
+    drive = np.where(t < 0.5, 0.0, 10.0)
+    z = np.interp(t, [0.0, 0.6, 1.2, 2.5, 4.0], [0.02, 0.02, 0.08, 0.08, 0.08])
+    x = np.interp(t, [0.0, 2.5, 4.0], [0.0, 0.0, 0.5])
+    mocap = np.column_stack((x, np.zeros_like(t), z))
+    mocap[np.arange(t.size) % 10 != 0] = np.nan  # 200 Hz
+    marks = pad_marks(t, drive, mocap, rest_stroke_plane_m=0.04, chord_m=0.02)
+    assert np.all(np.isnan(marks[t < 0.49]))  # at rest: nothing yet
+    assert np.all(marks[(t > 0.7) & (t < 1.2)] == 0.0)  # climbing: the manoeuvre
+    steady = marks[(t > 1.6) & (t < 2.5)]
+    assert steady == pytest.approx((0.08 - 0.02 + 0.04) / 0.02)  # 5 c̄ over the pad
+    assert np.all(np.isnan(marks[t > 3.0]))  # away from the pad: sensing

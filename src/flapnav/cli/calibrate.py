@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
@@ -132,15 +133,19 @@ def _cmd_direction(args: argparse.Namespace) -> int:
         if not any(folder.glob("**/log.parquet")):
             raise ConfigError(str(folder), WHOLE_FILE, "holds no flight (no log.parquet)")
     with marked_if_stopped(args.out, "direction calibration"):
-        model = calibrate_directions(
-            args.out,
-            flights=args.flights or (),
-            logs=args.logs or (),
-            per_kind=args.flights_per_kind,
-            battery_seeds=args.battery_seeds,
-            hidden=args.hidden_units,
-            workers=args.workers,
-        )
+        try:
+            model = calibrate_directions(
+                args.out,
+                flights=args.flights or (),
+                logs=args.logs or (),
+                per_kind=args.flights_per_kind,
+                battery_seeds=args.battery_seeds,
+                hidden=args.hidden_units,
+                workers=args.workers,
+            )
+        except ValueError as err:
+            print(f"flapnav calibrate direction: {err}", file=sys.stderr)
+            return 1
     report = model.report or {}
     for key, text in (
         ("wall_right", "events of a wall classified right"),
@@ -206,13 +211,13 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     q.add_argument(
         "--flights-per-kind",
-        type=in_range(int, 1, 100_000),
+        type=positive(int),
         default=12,
         help="dev wall, clutter and corridor worlds flown, each (default 12)",
     )
     q.add_argument(
         "--battery-seeds",
-        type=in_range(int, 1, 100_000),
+        type=positive(int),
         default=8,
         help="strike-battery flights per direction and payload (default 8)",
     )
@@ -232,7 +237,7 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
     )
     q.add_argument(
         "--hidden-units",
-        type=in_range(int, 0, 1024),
+        type=in_range(int, -1, 1024),
         default=32,
         help="hidden units (0: a logistic model; default 32)",
     )

@@ -126,16 +126,26 @@ def labelled_events(
     )
 
 
+UNSEEN_LOGIT = -30.0  # a class no fitted event had: never the answer
+
+
 def fit_direction_model(
-    features: np.ndarray, labels: Sequence[str], source: str, hidden: int
+    features: np.ndarray,
+    labels: Sequence[str],
+    source: str,
+    hidden: int,
+    every_class: bool = True,
 ) -> DirectionModel:
     """Standardise (missing features: the mean) and fit a classifier to ``CLASSES``: a
     multinomial logistic regression, or with ``hidden`` > 0 a one-hidden-layer network of
-    that many rectified units (scikit-learn, L2); ValueError if a class has no event."""
+    that many rectified units (scikit-learn, L2). ValueError if a class has no event, unless
+    not ``every_class`` (a cross-validation fold): then that class is never the answer."""
     labels = np.asarray(labels)
     missing = sorted(set(CLASSES) - set(labels.tolist()))
-    if missing:
+    if missing and every_class:
         raise ValueError(f"no labelled event of {', '.join(missing)}: fly more")
+    if len(set(labels.tolist())) < 2:
+        raise ValueError("events of fewer than two classes: fly more")
     mean = np.nanmean(features, axis=0)
     scale = np.nanstd(features, axis=0)
     mean[~np.isfinite(mean)] = 0.0
@@ -145,12 +155,12 @@ def fit_direction_model(
         from sklearn.neural_network import MLPClassifier
 
         fit = MLPClassifier((hidden,), alpha=1.0, max_iter=5000, random_state=0).fit(z, labels)
-        order = [list(fit.classes_).index(c) for c in CLASSES]
+        weights, intercepts = _per_class(fit.classes_, fit.coefs_[1].T, fit.intercepts_[1])
         return DirectionModel(
             mean,
             scale,
-            fit.coefs_[1].T[order],
-            fit.intercepts_[1][order],
+            weights,
+            intercepts,
             source,
             hidden_weights=fit.coefs_[0].T,
             hidden_biases=fit.intercepts_[0],
@@ -158,8 +168,25 @@ def fit_direction_model(
     from sklearn.linear_model import LogisticRegression
 
     fit = LogisticRegression(max_iter=5000).fit(z, labels)
-    order = [list(fit.classes_).index(c) for c in CLASSES]
-    return DirectionModel(mean, scale, fit.coef_[order], fit.intercept_[order], source)
+    weights, intercepts = _per_class(fit.classes_, fit.coef_, fit.intercept_)
+    return DirectionModel(mean, scale, weights, intercepts, source)
+
+
+def _per_class(
+    fitted: Sequence[str], weights: np.ndarray, intercepts: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The fitted classes' output weights in ``CLASSES`` order, unseen classes at
+    ``UNSEEN_LOGIT`` (with two classes scikit-learn gives one logit: the second's)."""
+    fitted = list(fitted)
+    if len(fitted) == 2 and weights.shape[0] == 1:
+        weights = np.vstack((np.zeros_like(weights), weights))
+        intercepts = np.concatenate(([0.0], intercepts))
+    w = np.zeros((len(CLASSES), weights.shape[1]))
+    b = np.full(len(CLASSES), UNSEEN_LOGIT)
+    for k, name in enumerate(CLASSES):
+        if name in fitted:
+            w[k], b[k] = weights[fitted.index(name)], intercepts[fitted.index(name)]
+    return w, b
 
 
 def _rate(hits: int, n: int) -> dict[str, Any]:
@@ -194,7 +221,7 @@ def cross_validated(
     predicted = np.empty(len(labels), dtype=object)
     y = np.asarray(labels)
     for train, test in GroupKFold(FOLDS).split(features, y, groups):
-        model = fit_direction_model(features[train], y[train], "", hidden)
+        model = fit_direction_model(features[train], y[train], "", hidden, every_class=False)
         predicted[test] = [model.classify(x)[0] for x in features[test]]
     return predicted.tolist()
 

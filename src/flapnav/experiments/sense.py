@@ -23,7 +23,7 @@ from flapnav.flight.direction import DirectionModel
 from flapnav.flight.events import Event, event_json
 from flapnav.flight.inflight import FlightModel
 from flapnav.flight.perception import Perception, WingbeatRecord
-from flapnav.flight.reference import FlightReference
+from flapnav.flight.reference import FlightReference, pad_marks
 from flapnav.logs import write_json_atomic
 from flapnav.recorded import Recording, read_recording
 from flapnav.rundir import claim_output_dir
@@ -67,6 +67,29 @@ def replay(
     return perception
 
 
+def with_pad_marks(recording: Recording) -> Recording:
+    """A recording with motion capture and no known-clearance marks, marked from its own
+    take-off over the pad (:func:`~flapnav.flight.reference.pad_marks`, with the design
+    robot's geometry); any other as it is."""
+    if recording.has_reference or not recording.has_mocap:
+        return recording
+    from dataclasses import replace
+
+    import numpy as np
+
+    from flapnav.params import RobotParams, rest_stroke_plane_height_m
+    from flapnav.recorded import REFERENCE_COLUMN
+
+    design = RobotParams()
+    c = recording.columns
+    mocap = np.column_stack((c["mocap_x_m"], c["mocap_y_m"], c["mocap_z_m"]))
+    drive = np.maximum(np.abs(c["voltage_left_v"]), np.abs(c["voltage_right_v"]))
+    marks = pad_marks(
+        recording.t_s, drive, mocap, rest_stroke_plane_height_m(design), design.wing.mean_chord_m
+    )
+    return replace(recording, columns={**c, REFERENCE_COLUMN: marks})
+
+
 def sense(
     path: str | Path,
     out_dir: str | Path,
@@ -77,7 +100,7 @@ def sense(
 ) -> SenseResult:
     """Run perception over the recording at ``path``; write ``out_dir`` (see the module);
     ``mounted``: recorded on a test stand (strikes judged by the fitted classifier)."""
-    recording = read_recording(path)
+    recording = with_pad_marks(read_recording(path))
     ground = ground or GroundCalibration.default()
     bounds = bounds or WallBounds.default()
     judge = None if mounted else DirectionModel.default()

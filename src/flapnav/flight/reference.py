@@ -102,3 +102,51 @@ class FlightReference:
                 )
             )
         return replace(stats, left=wings[0], right=wings[1])
+
+
+PAD_RADIUS_M = 0.15  # over the flat floor it took off from (a hover drifts some centimetres)
+STEADY_S = 0.3  # a height held this long is a hover, not the climb or the descent
+STEADY_M = 0.003  # ... within this: a tenth of a chord
+DRIVE_OFF_V = 0.5  # below this the motors are off: the robot rests on its gear
+
+
+def pad_marks(
+    t_s: np.ndarray,
+    drive_v: np.ndarray,
+    mocap_m: np.ndarray,
+    rest_stroke_plane_m: float,
+    chord_m: float,
+) -> np.ndarray:
+    """Known-clearance marks (``reference_clearance_chords``) for a recording without them,
+    from its motion capture (N × 3, NaN where no sample arrived): from take-off until the
+    robot first leaves the pad, a height held steady for ``STEADY_S`` is a known clearance
+    over the floor it rested on (the stroke plane ``rest_stroke_plane_m`` above it at
+    rest), the rest of that time is marked 0 (the manoeuvre), and everything after NaN."""
+    marks = np.full(len(t_s), np.nan)
+    arrived = np.flatnonzero(np.isfinite(mocap_m[:, 0]))
+    off = np.abs(drive_v) < DRIVE_OFF_V
+    resting = arrived[off[arrived] & (np.cumsum(~off)[arrived] == 0)]
+    if arrived.size == 0 or resting.size == 0:
+        return marks
+    rest = np.median(mocap_m[resting], axis=0)
+    start = int(resting[-1]) + 1
+    history: list[tuple[float, float]] = []
+    mark = 0.0
+    k_next = np.searchsorted(arrived, start)
+    for k in range(start, len(t_s)):
+        if k_next < arrived.size and arrived[k_next] == k:
+            x, y, z = mocap_m[k]
+            if np.hypot(x - rest[0], y - rest[1]) > PAD_RADIUS_M:
+                break  # left the pad: sensing from here on
+            history.append((float(t_s[k]), float(z)))
+            while history[0][0] < t_s[k] - STEADY_S:
+                history.pop(0)
+            heights = [h for _, h in history]
+            steady = history[-1][0] - history[0][0] >= 0.9 * STEADY_S and (
+                max(heights) - min(heights) <= STEADY_M
+            )
+            risen = z - rest[2] > STEADY_M
+            mark = (z - rest[2] + rest_stroke_plane_m) / chord_m if steady and risen else 0.0
+            k_next += 1
+        marks[k] = mark
+    return marks
