@@ -23,7 +23,7 @@ from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.collision import StrikeDetector, balance, strike_shaped, struck_in_flight
 from flapnav.flight.direction import CLASSES as DIRECTION_CLASSES
 from flapnav.flight.direction import FEATURES as DIRECTION_FEATURES
-from flapnav.flight.direction import SPAN_WINGBEATS, DirectionModel
+from flapnav.flight.direction import DirectionModel, span_wingbeats
 from flapnav.flight.events import (
     ClearanceState,
     CollisionEvent,
@@ -37,6 +37,7 @@ from flapnav.flight.ground import GroundDetector, invert_curve
 from flapnav.flight.inflight import FEATURES, FlightModel
 from flapnav.flight.motion import MotionHistory, yaw_of_quat
 from flapnav.flight.perception import Perception
+from flapnav.flight.perception_params import DirectionParams, GroundParams, StrikeParams
 from flapnav.flight.waveform import WingKinematics
 from flapnav.flight.wingbeat import HalfStroke, HalfStrokeStats, Wing, WingbeatStats, WingStats
 
@@ -283,7 +284,8 @@ def test_in_flight_a_gust_plateau_is_no_strike_and_a_touch_is() -> None:
         ]
 
     assert not events(StrikeDetector(bounds), gust)
-    assert events(StrikeDetector(bounds, min_jump=-10.0), gust)  # without the rule: false
+    without_rule = StrikeParams(min_jump=-10.0)
+    assert events(StrikeDetector(bounds, params=without_rule), gust)  # without the rule: false
     touch = {lb: 1.2, lf: -0.3}
     touches = [{}] * 120 + [touch] + [{}] * 19 + [touch] + [{}] * 5
     assert len(events(StrikeDetector(bounds), touches)) == 1
@@ -380,7 +382,7 @@ def _touched_perception(model=None) -> Perception:
 
 def test_a_collision_goes_out_once_the_bodys_response_is_in_with_its_features() -> None:
     perception = _touched_perception()
-    out = 1.03 + SPAN_WINGBEATS / 34
+    out = 1.03 + span_wingbeats(DirectionParams()) / 34
     assert perception._release(out - 0.002) == []  # held: the response is not in yet
     (released,) = perception._release(out + 0.001)
     names = list(DIRECTION_FEATURES)
@@ -535,17 +537,20 @@ def test_ground_detector_states_and_estimate() -> None:
     assert event_json(events[1])["clearance_chords"] == pytest.approx(2.5, abs=0.02)
 
 
+CEILING = GroundParams().ceiling_fraction
+
+
 def test_invert_curve() -> None:
     h = np.linspace(1.5, 8.0, 66)
     c = 1.0 - 0.05 * np.exp(-0.5 * ((h - 2.3) / 0.75) ** 2) * (h < 5.5)
-    reading = invert_curve(h, c, float(np.interp(3.0, h, c)))
+    reading = invert_curve(h, c, float(np.interp(3.0, h, c)), CEILING)
     assert reading.clearance_chords == pytest.approx(3.0, abs=0.01)
     assert reading.minimum_chords == pytest.approx(2.3, abs=0.1)
     assert reading.alternative_chords == pytest.approx(1.6, abs=0.02)
     assert reading.slope_a_per_chord > 0.0
-    far = invert_curve(h, c, 0.9999)
+    far = invert_curve(h, c, 0.9999, CEILING)
     assert far.clearance_chords is None and far.ceiling_chords > 3.5
-    bottom = invert_curve(h, c, 0.9)
+    bottom = invert_curve(h, c, 0.9, CEILING)
     assert bottom.clearance_chords == pytest.approx(bottom.minimum_chords)
 
 

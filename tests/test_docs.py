@@ -8,8 +8,10 @@ word of the fence's info string is the block's language, the other words qualify
   (``shlex.split``, without the leading ``flapnav``) and must exit 0; in a
   ``console fails`` block every command must exit 2 (bad input). Other lines of a console
   block are shown output and are not checked;
-- ``toml world`` / ``toml params``: a world file (:func:`flapnav.world.load_world`) or a
-  parameter file (:func:`flapnav.params.load_params`) that must load;
+- ``toml world`` / ``toml params`` / ``toml perception``: a world file
+  (:func:`flapnav.world.load_world`), a parameter file (:func:`flapnav.params.load_params`)
+  or a perception parameter file
+  (:func:`flapnav.flight.perception_params.load_perception`) that must load;
 - ``csv``: a recording that :func:`flapnav.recorded.read_csv` must accept;
 - ``json``: text that must parse as JSON; ``text``: shown output or a synopsis, not checked.
 
@@ -34,6 +36,7 @@ import pytest
 from flapnav import api
 from flapnav.cli import EXIT_BAD_INPUT, build_parser, main
 from flapnav.config import ConfigError
+from flapnav.flight.perception_params import load_perception
 from flapnav.params import load_params
 from flapnav.recorded import read_csv
 from flapnav.world import load_world
@@ -41,7 +44,11 @@ from flapnav.world import load_world
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 PAGES = ("concepts", "cli", "world-format", "extending", "recorded-data", "python-api")
 LANGUAGES = ("python", "console", "toml", "csv", "json", "text")
-QUALIFIERS = {"console": {"fails"}, "toml": {"world", "params", "invalid"}, "csv": {"invalid"}}
+QUALIFIERS = {
+    "console": {"fails"},
+    "toml": {"world", "params", "perception", "invalid"},
+    "csv": {"invalid"},
+}
 FENCE = re.compile(r"^```([^\n`]*)\n(.*?)^```[ \t]*$", re.MULTILINE | re.DOTALL)
 PROMPT = "$ "
 
@@ -136,8 +143,10 @@ def _load_file(block: Block) -> None:
         load_world(path)
     elif "params" in block.words:
         load_params(path)
+    elif "perception" in block.words:
+        load_perception(path)
     else:
-        pytest.fail(f"{block.where}: a toml block must say `world` or `params`")
+        pytest.fail(f"{block.where}: a toml block must say `world`, `params` or `perception`")
 
 
 def _check_file(block: Block) -> None:

@@ -106,11 +106,12 @@ def test_sense_on_a_sensing_flights_log_gives_the_flights_events(
     """The flight log carries the reference manoeuvre's known clearances, so the offline
     pass references the same way and confirms the same events at the same samples (a
     collision event is logged when it goes out, once the sensors cover the body's response:
-    ``SPAN_WINGBEATS`` after its first counted wingbeat, or at once if confirmed later)."""
+    ``span_wingbeats`` after its first counted wingbeat, or at once if confirmed later)."""
     from flapnav.experiments.flight import FlightOptions, fly
     from flapnav.experiments.strikes import battery_world
-    from flapnav.flight.direction import SPAN_WINGBEATS
+    from flapnav.flight.direction import span_wingbeats
     from flapnav.flight.events import Direction
+    from flapnav.flight.perception_params import DirectionParams
     from flapnav.logs import read_log
     from flapnav.world import load_world
 
@@ -128,8 +129,9 @@ def test_sense_on_a_sensing_flights_log_gives_the_flights_events(
     result = sense(tmp_path / "run" / "log.parquet", tmp_path / "out")
     collisions = [e for e in result.events if e.kind.value == "collision"]
     assert [d for _, d in online] == [e.direction.value for e in collisions]
+    span = span_wingbeats(DirectionParams())
     for (t_logged, _), event in zip(online, collisions, strict=True):
-        out = max(event.t_s, event.impact_t_s + SPAN_WINGBEATS / 30.0)  # wingbeats of 30-36 Hz
+        out = max(event.t_s, event.impact_t_s + span / 30.0)  # wingbeats of 30-36 Hz
         assert event.t_s - 1e-9 <= t_logged <= out + 1e-3
     ground = [round(e.t_s, 4) for e in result.events if e.kind.value == "ground"]
     assert ground == [round(float(t), 4) for t in log["t_s"][log["event_ground"] > 0]]

@@ -44,7 +44,7 @@ def test_filter_is_the_scipy_butterworth_design() -> None:
     ((b0, b1, b2, a1, a2),) = low_pass_sections(2000, 200.0, 2)
     sos = signal.butter(2, 200.0, fs=2000.0, output="sos")[0]
     np.testing.assert_allclose((b0, b1, b2, 1.0, a1, a2), sos, rtol=1e-12)
-    lp = LowPass()
+    lp = LowPass(200.0, 2)
     x = np.random.default_rng(0).standard_normal(4000)
     ours = [lp.step(v, 5e-4) for v in x]
     zi = signal.sosfilt_zi(signal.butter(2, 200.0, fs=2000.0, output="sos")) * x[0]
@@ -55,7 +55,7 @@ def test_filter_is_the_scipy_butterworth_design() -> None:
 def test_filter_passes_the_wingbeat_and_rejects_noise() -> None:
     t = np.arange(4000) * 5e-4
     for f_hz, low, high in ((34.0, 0.98, 1.02), (600.0, 0.0, 0.15)):
-        lp = LowPass()
+        lp = LowPass(200.0, 2)
         y = np.array([lp.step(math.sin(2 * math.pi * f_hz * tk), 5e-4) for tk in t])
         amplitude = 0.5 * (y[2000:].max() - y[2000:].min())
         assert low <= amplitude <= high, f_hz

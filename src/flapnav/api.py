@@ -2,7 +2,9 @@
 
 Every function is re-exported by the package (``flapnav.fly(...)``), imported only on first
 use so that ``import flapnav`` stays fast. Robot parameters may be given as a
-:class:`~flapnav.params.RobotParams` or as the path of a TOML override file, as ``--params``.
+:class:`~flapnav.params.RobotParams` or as the path of a TOML override file, as ``--params``;
+perception parameters likewise, as a
+:class:`~flapnav.flight.perception_params.PerceptionParams` or a path, as ``--perception``.
 docs/python-api.md lists each command's function and result, with examples.
 """
 
@@ -22,6 +24,7 @@ if TYPE_CHECKING:
     from flapnav.experiments.sweep import SweepResult
     from flapnav.experiments.video import VideoResult
     from flapnav.flight.calibration import GroundCalibration, WallBounds
+    from flapnav.flight.perception_params import PerceptionParams
     from flapnav.params import RobotParams
     from flapnav.sim.rig import StandResult
     from flapnav.world import World
@@ -39,6 +42,14 @@ def _params(params: RobotParams | str | Path | None) -> RobotParams:
     return load_params(params)
 
 
+def _perception(params: PerceptionParams | str | Path | None) -> PerceptionParams:
+    from flapnav.flight.perception_params import PerceptionParams, load_perception
+
+    if params is None or isinstance(params, PerceptionParams):
+        return params or PerceptionParams()
+    return load_perception(params)
+
+
 def _world_name(world: str | Path | World) -> str | None:
     return world if isinstance(world, str) else None
 
@@ -54,6 +65,7 @@ def fly(
     time_limit_s: float | None = None,
     figures: bool = True,
     params: RobotParams | str | Path | None = None,
+    perception: PerceptionParams | str | Path | None = None,
 ) -> FlightResult:
     """``flapnav fly``: fly a world once and write its run folder.
 
@@ -75,6 +87,7 @@ def fly(
         sense=sense,
         time_limit_s=time_limit_s,
         figures=figures,
+        perception=_perception(perception),
     )
     return fly_world(loaded, out, options, _params(params))
 
@@ -199,9 +212,10 @@ def sense(
     ground_calibration: GroundCalibration | str | Path | None = None,
     wall_bounds: WallBounds | str | Path | None = None,
     mounted: bool = False,
+    perception: PerceptionParams | str | Path | None = None,
 ) -> SenseResult:
     """``flapnav sense``: perception on a recorded CSV or a flight's ``log.parquet``
-    (``mounted``: recorded on a test stand)."""
+    (``mounted``: recorded on a test stand; ``perception``: its parameters)."""
     from flapnav.experiments.sense import sense as run
     from flapnav.flight.calibration import GroundCalibration, WallBounds
 
@@ -209,7 +223,15 @@ def sense(
         ground_calibration = GroundCalibration.load(ground_calibration)
     if isinstance(wall_bounds, (str, Path)):
         wall_bounds = WallBounds.load(wall_bounds)
-    return run(path, out_dir, ground=ground_calibration, bounds=wall_bounds, mounted=mounted)
+    params = _perception(perception)
+    return run(
+        path,
+        out_dir,
+        ground=ground_calibration,
+        bounds=wall_bounds,
+        mounted=mounted,
+        params=params,
+    )
 
 
 def strikes(

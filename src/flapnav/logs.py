@@ -22,7 +22,14 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-__all__ = ["LogWriter", "read_json_if_any", "read_log", "read_log_table", "write_json_atomic"]
+__all__ = [
+    "LogWriter",
+    "read_json_if_any",
+    "read_log",
+    "read_log_table",
+    "write_json_atomic",
+    "write_text_atomic",
+]
 
 _MAX_BLOCK_ROWS = 16384
 """Rows per preallocated in-memory block (at most; fewer when checkpoints are more frequent)."""
@@ -306,6 +313,11 @@ def write_json_atomic(path: str | os.PathLike[str], obj: Any) -> None:
     lists. Raises TypeError for anything else JSON cannot hold, leaving ``path`` untouched.
     """
     text = json.dumps(_jsonable(obj), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+    write_text_atomic(path, text)
+
+
+def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
+    """Write ``text`` (UTF-8) so that ``path`` holds either its old content or all of it."""
     _replace_atomically(Path(path), lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 

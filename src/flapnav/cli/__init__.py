@@ -20,7 +20,7 @@ import flapnav
 from flapnav.argtypes import drive_voltage_v, duration_s, in_range, positive, seed
 from flapnav.benchmark.cli import add_benchmark_parsers
 from flapnav.cli.calibrate import add_calibrate_parser
-from flapnav.cli.perceive import add_sense_parser, add_strikes_parser
+from flapnav.cli.perceive import add_perception_option, add_sense_parser, add_strikes_parser
 from flapnav.cli.runs import add_report_parser, add_sweep_parser, add_video_parser
 from flapnav.config import ConfigError
 from flapnav.stopping import StopSignals, exit_code
@@ -114,11 +114,13 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 def _cmd_fly(args: argparse.Namespace) -> int:
     from flapnav.experiments.flight import FlightOptions, Status, fly
+    from flapnav.flight.perception_params import load_perception
     from flapnav.params import load_params
     from flapnav.rundir import check_output_dir
     from flapnav.world import load_world
 
     params = load_params(args.params)
+    perception = load_perception(args.perception)
     if args.world == "hover" or args.duration is not None:
         world = load_world("hover" if args.world == "hover" else args.world)
         hover = args.duration if args.duration is not None else 20.0
@@ -133,6 +135,7 @@ def _cmd_fly(args: argparse.Namespace) -> int:
         randomize=args.randomize,
         sense=not args.no_sensing,
         progress=sys.stderr.isatty(),
+        perception=perception,
     )
     if args.flights > 1:
         from flapnav.experiments.flight import fly_many
@@ -256,6 +259,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--video", action="store_true", help="render the flight to RUN_DIR/flight.mp4 afterwards"
     )
+    add_perception_option(p)
     _add_params(p)
     p.set_defaults(run=_cmd_fly)
 

@@ -9,14 +9,29 @@ from flapnav.argtypes import positive, seed
 from flapnav.experiments.sense import sense
 from flapnav.experiments.strikes import MAX_PAYLOAD_G, run_battery
 from flapnav.flight.calibration import GroundCalibration, WallBounds
+from flapnav.flight.perception_params import load_perception
 from flapnav.rundir import check_output_dir
 
 
+def add_perception_option(parser: argparse.ArgumentParser) -> None:
+    """``--perception FILE``: a TOML file overriding the perception parameters."""
+    parser.add_argument(
+        "--perception",
+        type=Path,
+        metavar="FILE",
+        help="TOML file overriding perception parameters (tables mirror "
+        "flapnav/flight/perception_params.py; a run folder's perception.toml is one)",
+    )
+
+
 def _cmd_sense(args: argparse.Namespace) -> int:
+    params = load_perception(args.perception)
     check_output_dir(args.out, "sense")
     ground = GroundCalibration.load(args.ground_calibration) if args.ground_calibration else None
     bounds = WallBounds.load(args.wall_bounds) if args.wall_bounds else None
-    result = sense(args.file, args.out, ground=ground, bounds=bounds, mounted=args.mounted)
+    result = sense(
+        args.file, args.out, ground=ground, bounds=bounds, mounted=args.mounted, params=params
+    )
     kinds: dict[str, int] = {}
     for event in result.events:
         kinds[event.kind.value] = kinds.get(event.kind.value, 0) + 1
@@ -34,7 +49,11 @@ def add_sense_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sense", help="perception on a recorded CSV or a flight's log.parquet")
     p.add_argument("file", type=Path, help="recorded CSV (see flapnav.recorded) or log.parquet")
     p.add_argument(
-        "--out", type=Path, required=True, metavar="DIR", help="output folder: events.json, figures"
+        "--out",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="output folder: events.json, perception.toml, figures",
     )
     p.add_argument(
         "--ground-calibration", type=Path, default=None, help="ground_calibration.json to use"
@@ -45,6 +64,7 @@ def add_sense_parser(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="recorded on a test stand: strikes judged by the fitted strike classifier",
     )
+    add_perception_option(p)
     p.set_defaults(run=_cmd_sense)
 
 

@@ -5,7 +5,8 @@ The loop (:class:`~flapnav.sim.runner.Runner`) is the design's onboard tick: pla
 row (sensor samples, truth, estimates, commands) goes to the Parquet log. The flight stops
 at the goal, the time limit, a crash (the torso touching the world, or the body tipped past
 90°), numeric divergence, or Ctrl-C; whatever stops it, the run folder is completed:
-metrics.json (with the status), log.parquet, map.json, world.toml, figures.
+metrics.json (with the status), log.parquet, map.json, world.toml, perception.toml (the
+perception parameters flown with), figures.
 """
 
 from __future__ import annotations
@@ -31,6 +32,12 @@ from flapnav.flight.direction import DirectionModel
 from flapnav.flight.inflight import FlightModel
 from flapnav.flight.mission import Mission, MissionPlan, Phase
 from flapnav.flight.perception import Perception
+from flapnav.flight.perception_params import (
+    PERCEPTION_FILE,
+    PerceptionParams,
+    check_perception,
+    write_perception,
+)
 from flapnav.flight.reference import FlightReference
 from flapnav.flight.software import FLIGHT_COLUMNS, FlightSoftware
 from flapnav.frames import MotorCommand, SensorFrame
@@ -83,7 +90,8 @@ HOVER_OVERHEAD_S = 16.0
 @dataclass(frozen=True)
 class FlightOptions:
     """How to fly a world. ``hover_s`` set: a hover mission at the start (take off, hover
-    that long, land) instead of the world's route."""
+    that long, land) instead of the world's route. ``perception``: what the wing-loading
+    perception is tuned by (written to the run folder as ``perception.toml``)."""
 
     seed: int = 0
     hover_s: float | None = None
@@ -93,9 +101,11 @@ class FlightOptions:
     time_limit_s: float | None = None  # default: the world's mission time limit
     figures: bool = True
     progress: bool = False  # a progress line on stderr (simulated seconds) while flying
+    perception: PerceptionParams = field(default_factory=PerceptionParams)
 
     def __post_init__(self) -> None:
         check_seed(self.seed, "FlightOptions")
+        check_perception(self.perception, "FlightOptions.perception")
         for key in ("hover_s", "time_limit_s"):
             value = getattr(self, key)
             if value is not None and not (
@@ -159,6 +169,7 @@ def fly(
         params = randomize(params, rng)
     out_dir = claim_output_dir(out_dir, "flight")
     world.write_copy(out_dir / "world.toml")
+    write_perception(options.perception, out_dir / PERCEPTION_FILE)
     plan = mission_plan(world, options)
     mission = Mission(plan)
     perception = None
@@ -167,9 +178,10 @@ def fly(
         perception = Perception(
             ground,
             bounds,
-            reference=FlightReference(ground, bounds),
+            reference=FlightReference(ground, bounds, options.perception.reference),
             flight_model=None if options.in_flight_model else FlightModel.none(),
             direction_model=DirectionModel.default(),
+            params=options.perception,
         )
     software = FlightSoftware(flight_params, mission, perception)
     time_limit = options.time_limit_s or (
@@ -323,7 +335,8 @@ def fly_many(
     params: RobotParams | None = None,
 ) -> list[FlightResult]:
     """Several flights in one world (seeds seed, seed+1, ...), each in out_dir/flight-K/, and
-    their merged map (map.json) and its figure (merged_map.png) in out_dir."""
+    their merged map (map.json) and its figure (merged_map.png) in out_dir, with the world
+    and the perception parameters flown."""
     from dataclasses import replace as _replace
 
     options = options or FlightOptions()
@@ -337,6 +350,7 @@ def fly_many(
     maps = [json.loads((r.out_dir / "map.json").read_text()) for r in results]
     write_json_atomic(out_dir / "map.json", merge_maps(maps))
     world.write_copy(out_dir / "world.toml")
+    write_perception(options.perception, out_dir / PERCEPTION_FILE)
     merged_map_figure(world, maps, out_dir / "merged_map.png")
     write_json_atomic(
         out_dir / "metrics.json",

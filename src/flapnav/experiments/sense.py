@@ -5,11 +5,12 @@ The recording (a CSV from a real robot or a flight's ``log.parquet``,
 :class:`~flapnav.flight.perception.Perception` object that runs online. Writes
 ``events.json`` (a list of ``{"t": .., "kind": "collision" | "ground" | "gust", ...}``:
 ``direction`` for collisions, the clearance estimate for ground events, the side the wind
-blows from for gusts; :func:`~flapnav.flight.events.event_json`), ``sense_currents.png``
-(currents per wingbeat with the thresholds and bounds, events marked) and
-``sense_clearance.png`` (the continuous clearance estimate). The recording is read and
-checked before anything is written. A recording with a ``reference_clearance_chords`` column (a
-flight log has one) is referenced to the flying robot on those samples first, as in flight.
+blows from for gusts; :func:`~flapnav.flight.events.event_json`), ``perception.toml`` (the
+perception parameters it ran with), ``sense_currents.png`` (currents per wingbeat with the
+thresholds and bounds, events marked) and ``sense_clearance.png`` (the continuous
+clearance estimate). The recording is read and checked before anything is written. A
+recording with a ``reference_clearance_chords`` column (a flight log has one) is referenced
+to the flying robot on those samples first, as in flight.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from flapnav.flight.direction import DirectionModel
 from flapnav.flight.events import Event, event_json
 from flapnav.flight.inflight import FlightModel
 from flapnav.flight.perception import Perception, WingbeatRecord
+from flapnav.flight.perception_params import PERCEPTION_FILE, PerceptionParams, write_perception
 from flapnav.flight.reference import FlightReference
 from flapnav.logs import write_json_atomic
 from flapnav.recorded import Recording, read_recording
@@ -46,11 +48,15 @@ def replay(
     flight_model: FlightModel | None = None,
     mounted: bool = False,
     direction_model: DirectionModel | None = None,
+    params: PerceptionParams | None = None,
 ) -> Perception:
     """A recording fed sample by sample to a recording :class:`Perception` (referenced to
     the flying robot where the recording says so), as in flight; ``mounted``: recorded on a
-    test stand; ``direction_model``: the collision events' judge (:class:`Perception`)."""
-    reference = FlightReference(ground, bounds) if recording.has_reference else None
+    test stand; ``direction_model``: the collision events' judge; ``params``: what it is
+    tuned by (:class:`Perception`)."""
+    params = params or PerceptionParams()
+    referenced = recording.has_reference
+    reference = FlightReference(ground, bounds, params.reference) if referenced else None
     perception = Perception(
         ground,
         bounds,
@@ -59,6 +65,7 @@ def replay(
         record=True,
         mounted=mounted,
         direction_model=direction_model,
+        params=params,
     )
     update = perception.update
     for row in recording.rows():
@@ -74,20 +81,27 @@ def sense(
     ground: GroundCalibration | None = None,
     bounds: WallBounds | None = None,
     mounted: bool = False,
+    params: PerceptionParams | None = None,
 ) -> SenseResult:
     """Run perception over the recording at ``path``; write ``out_dir`` (see the module);
-    ``mounted``: recorded on a test stand (strikes judged by the fitted classifier)."""
+    ``mounted``: recorded on a test stand (strikes judged by the fitted classifier);
+    ``params``: what perception is tuned by (default: the package's)."""
     recording = read_recording(path)
     ground = ground or GroundCalibration.default()
     bounds = bounds or WallBounds.default()
+    params = params or PerceptionParams()
     judge = None if mounted else DirectionModel.default()
-    perception = replay(recording, ground, bounds, mounted=mounted, direction_model=judge)
+    perception = replay(
+        recording, ground, bounds, mounted=mounted, direction_model=judge, params=params
+    )
     out = claim_output_dir(out_dir, "sense")
     events = list(perception.events)
     write_json_atomic(out / "events.json", [event_json(e) for e in events])
+    write_perception(params, out / PERCEPTION_FILE)
     records = perception.history or []
     files = [
         out / "events.json",
+        out / PERCEPTION_FILE,
         figures.sense_currents(records, events, ground, bounds, out / "sense_currents.png"),
         figures.sense_clearance(records, events, out / "sense_clearance.png"),
     ]

@@ -19,28 +19,27 @@ import numpy as np
 from flapnav.flight.calibration import WallBounds
 from flapnav.flight.events import CollisionEvent, Direction
 from flapnav.flight.inflight import FlightModel, features
+from flapnav.flight.perception_params import StrikeParams, StrikeShapeParams
 from flapnav.flight.strike_model import FREE, StrikeModel, strike_features
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
 
 PAIRS = tuple((wing, sweep) for wing in Wing for sweep in HalfStroke)
-# rises ρ, per unit of the level judged (1 for a strike): a touch loads one half-stroke
-LOPSIDED = 0.2  # the loaded half-stroke's rise above the other's
-OTHER_RISE = -0.5  # the lowest the other half-stroke may go (on the stand: the body is held)
-# in free flight, per unit of the loaded half's rise where that exceeds the level: the
-# body's recoil, and so the other half's fall, grows with the touch
-RECOIL_RISE = -0.7
-OTHER_WING_FLOOR = -0.2  # the other wing's larger rise (a side gust unloads both its halves)
+SHAPE = StrikeShapeParams()  # the default strike shape
 
 
 def strike_shaped(
-    rise_forward: float, rise_backward: float, level: float = 1.0, recoil: bool = False
+    rise_forward: float,
+    rise_backward: float,
+    level: float = 1.0,
+    recoil: bool = False,
+    shape: StrikeShapeParams = SHAPE,
 ) -> bool:
     """Whether one wing's half-stroke rises ρ are a strike's at ``level``: the loaded half at
-    the level, ``LOPSIDED`` above the other, the other above its floor (``recoil``: in free
-    flight, where that floor follows the loaded half's rise)."""
+    the level, ``shape.lopsided`` above the other, the other above its floor (``recoil``: in
+    free flight, where that floor follows the loaded half's rise)."""
     top, other = max(rise_forward, rise_backward), min(rise_forward, rise_backward)
-    floor = RECOIL_RISE * max(level, top) if recoil else OTHER_RISE * level
-    return top >= level and top - other >= LOPSIDED * level and other >= floor
+    floor = shape.recoil_rise * max(level, top) if recoil else shape.other_rise * level
+    return top >= level and top - other >= shape.lopsided * level and other >= floor
 
 
 def struck_in_flight(
@@ -48,24 +47,27 @@ def struck_in_flight(
     wing: Wing,
     level: float = 1.0,
     recoil: bool = False,
+    shape: StrikeShapeParams = SHAPE,
 ) -> bool:
     """Whether ``wing`` counts as struck at ``level`` in this wingbeat: a strike's shape
-    with the other wing's larger rise at least ``OTHER_WING_FLOOR`` · level, or, in flight,
-    a touch of this wing alone: its loaded half at the level and lopsided, and the other
-    wing rocked up in the opposite half (then this wing's other half may fall as far as it
-    does). ``recoil``: the body is free (a gyro measured it), see :func:`strike_shaped`."""
+    with the other wing's larger rise at least ``shape.other_wing_floor`` · level, or, in
+    flight, a touch of this wing alone: its loaded half at the level and lopsided, and the
+    other wing rocked up in the opposite half (then this wing's other half may fall as far
+    as it does). ``recoil``: the body is free (a gyro measured it), see
+    :func:`strike_shaped`."""
     f, b = HalfStroke.FORWARD, HalfStroke.BACKWARD
     other = Wing.RIGHT if wing is Wing.LEFT else Wing.LEFT
     fwd, bwd = rises[wing, f], rises[wing, b]
     partner_fwd, partner_bwd = rises[other, f], rises[other, b]
-    if max(partner_fwd, partner_bwd) < OTHER_WING_FLOOR * level:
+    if max(partner_fwd, partner_bwd) < shape.other_wing_floor * level:
         return False
-    if strike_shaped(fwd, bwd, level, recoil):
+    if strike_shaped(fwd, bwd, level, recoil, shape):
         return True
     top, bottom = max(fwd, bwd), min(fwd, bwd)
     mirrored = (partner_bwd - partner_fwd) * (bwd - fwd) < 0.0
-    partner_lopsided = abs(partner_bwd - partner_fwd) >= LOPSIDED * level
-    return top >= level and top - bottom >= LOPSIDED * level and mirrored and partner_lopsided
+    partner_lopsided = abs(partner_bwd - partner_fwd) >= shape.lopsided * level
+    lopsided = top - bottom >= shape.lopsided * level
+    return top >= level and lopsided and mirrored and partner_lopsided
 
 
 def balance(rises: dict[tuple[Wing, HalfStroke], float]) -> float:
@@ -77,9 +79,11 @@ def balance(rises: dict[tuple[Wing, HalfStroke], float]) -> float:
     )
 
 
-def strike_like(rises: dict[tuple[Wing, HalfStroke], float], level: float) -> bool:
+def strike_like(
+    rises: dict[tuple[Wing, HalfStroke], float], level: float, shape: StrikeShapeParams = SHAPE
+) -> bool:
     """Whether some wing counts as struck at ``level`` of its bound (:func:`struck_in_flight`)."""
-    return any(struck_in_flight(rises, wing, level) for wing in Wing)
+    return any(struck_in_flight(rises, wing, level, shape=shape) for wing in Wing)
 
 
 @dataclass(frozen=True, slots=True)
@@ -196,13 +200,14 @@ class FreeReference:
 class StrikeDetector:
     """Collision events with one of six directions, judged once per wingbeat.
 
-    A wing counts as struck when :func:`struck_in_flight` holds and, in flight, its loaded
-    half rose suddenly (:meth:`_sudden`). Hits in ``confirm_wingbeats`` of the last
-    ``window_wingbeats``, at least ``min_span_wingbeats`` apart, confirm an event; the wings
-    then raise none until free for ``clear_wingbeats``. Wingbeats with the wings more than
-    ``max_differential_v`` apart twice in a row are not judged. With a ``strike_model``, a
-    wingbeat is judged by that fitted classifier instead: the wings and the sweep of the
-    direction it finds most probable."""
+    A wing counts as struck when :func:`struck_in_flight` holds (for the strike ``shape``)
+    and, in flight, its loaded half rose suddenly (:meth:`_sudden`). Hits in
+    ``confirm_wingbeats`` of the last ``window_wingbeats``, at least ``min_span_wingbeats``
+    apart, confirm an event; the wings then raise none until free for ``clear_wingbeats``.
+    Wingbeats with the wings more than ``max_differential_v`` apart twice in a row are not
+    judged (``params``: :class:`~flapnav.flight.perception_params.StrikeParams`). With a
+    ``strike_model``, a wingbeat is judged by that fitted classifier instead: the wings and
+    the sweep of the direction it finds most probable."""
 
     def __init__(
         self,
@@ -210,35 +215,23 @@ class StrikeDetector:
         *,
         model: FlightModel | None = None,
         strike_model: StrikeModel | None = None,
-        window_wingbeats: int = 40,
-        confirm_wingbeats: int = 2,
-        min_span_wingbeats: int = 2,
-        clear_wingbeats: int = 6,
-        baseline_wingbeats: float = 100.0,
-        baseline_limit: float = 0.15,
-        freeze_rise: float = 0.5,
-        max_differential_v: float = 0.9,
-        plateau_wingbeats: int = 6,
-        min_jump: float = 0.3,
-        sustained_rise: float = 1.5,
+        params: StrikeParams | None = None,
+        shape: StrikeShapeParams = SHAPE,
     ) -> None:
+        p = params or StrikeParams()
+        self.params, self.shape = p, shape
         self.bounds = bounds or WallBounds.default()
         self.strike_model = strike_model
         self._last_stats: WingbeatStats | None = None
-        self._max_differential = max_differential_v
-        self._min_jump = min_jump
-        self._sustained_rise = sustained_rise
         # the rises of the last judged wingbeats: each half-stroke's plateau
-        self._judged: deque[dict[tuple[Wing, HalfStroke], float]] = deque(maxlen=plateau_wingbeats)
+        self._judged: deque[dict[tuple[Wing, HalfStroke], float]] = deque(
+            maxlen=p.plateau_wingbeats
+        )
         self._apart = False
         self._previous: WingbeatStats | None = None
-        self.reference = FreeReference(self.bounds, baseline_wingbeats, baseline_limit, model)
-        self._confirm = confirm_wingbeats
-        self._span = min_span_wingbeats
-        self._clear = clear_wingbeats
-        self._freeze = freeze_rise
+        self.reference = FreeReference(self.bounds, p.baseline_wingbeats, p.baseline_limit, model)
         # the last window_wingbeats wingbeats fed: a Hit, or None without one
-        self._hits: deque[Hit | None] = deque(maxlen=window_wingbeats)
+        self._hits: deque[Hit | None] = deque(maxlen=p.window_wingbeats)
         self._quiet = dict.fromkeys(Wing, 0)
         self._active = dict.fromkeys(Wing, False)
         self.last_rises: dict[tuple[Wing, HalfStroke], float] = {}
@@ -265,7 +258,8 @@ class StrikeDetector:
         calm_wings = []
         # a steady differential (this wingbeat and the one before) is not judged
         was_apart = self._apart
-        self._apart = abs(stats.left.amplitude_v - stats.right.amplitude_v) > self._max_differential
+        differential = abs(stats.left.amplitude_v - stats.right.amplitude_v)
+        self._apart = differential > self.params.max_differential_v
         steady_apart = self._apart and was_apart
         in_flight = rates is not None
         self._last_stats = stats
@@ -284,7 +278,7 @@ class StrikeDetector:
                 struck_now = found is not None and wing in found.wings
                 sweep = found.sweep if found is not None else None
             else:
-                struck_now = struck_in_flight(rises, wing, recoil=in_flight)
+                struck_now = struck_in_flight(rises, wing, recoil=in_flight, shape=self.shape)
                 sweep = self.bounds.half(wing, half).loaded_by
             if struck_now and (not in_flight or self._sudden(wing, half, top)):
                 self._quiet[wing] = 0
@@ -292,9 +286,10 @@ class StrikeDetector:
                     struck[wing, sweep] = (top, half)
             else:
                 self._quiet[wing] += 1
-                if self._active[wing] and self._quiet[wing] >= self._clear:
+                if self._active[wing] and self._quiet[wing] >= self.params.clear_wingbeats:
                     self._active[wing] = False
-            if not strike_shaped(fwd, bwd, self._freeze) and not self._active[wing]:
+            calm = not strike_shaped(fwd, bwd, self.params.freeze_rise, shape=self.shape)
+            if calm and not self._active[wing]:
                 calm_wings.append(wing)
         if not steady_apart:
             self._judged.append(rises)
@@ -315,16 +310,17 @@ class StrikeDetector:
         """Whether ``wing``'s loaded ``half`` (its rise ρ ``top``) rose suddenly, not onto a
         plateau as in a gust: beyond ``sustained_rise``, or ``min_jump`` above its median
         over the last judged wingbeats (a median below 0 counts as 0)."""
-        if top >= self._sustained_rise or not self._judged:
+        if top >= self.params.sustained_rise or not self._judged:
             return True
         plateau = float(np.median([r[wing, half] for r in self._judged]))
-        return top - max(plateau, 0.0) >= self._min_jump
+        return top - max(plateau, 0.0) >= self.params.min_jump
 
     def _confirmation(self, stats: WingbeatStats) -> list[CollisionEvent]:
         """An event once ``confirm_wingbeats`` wingbeats of the window held a hit, of any
         wing and sweep (the recoil spreads one touch's hits over both)."""
         hits = [h for h in self._hits if h is not None]
-        if len(hits) < self._confirm or hits[-1].index - hits[0].index < self._span:
+        p = self.params
+        if len(hits) < p.confirm_wingbeats or hits[-1].index - hits[0].index < p.min_span_wingbeats:
             return []
         counts = {pair: sum(pair in h.pairs for h in hits) for pair in PAIRS}
         # the sweep struck most often (the later hit's on a tie), the wings struck in it

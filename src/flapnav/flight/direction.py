@@ -6,9 +6,11 @@ first counted wingbeat (impact): each half-stroke's rise ρ then and at most ove
 wingbeats after, the body rates' departure (gyro) over that wingbeat and the four after from
 their mean over the three before, and the horizontal velocity (motion capture, heading
 frame) before the impact and its change after. A multinomial logistic model
-(:class:`DirectionModel`, fitted by ``flapnav calibrate perception`` on flights labelled
+(:class:`DirectionModel`, fitted by ``flapnav calibrate direction`` on flights labelled
 from their truth, or on a real robot's logs with a label file) gives the six directions and
-``none`` (no wall: a false event) their probabilities. The package's model is
+``none`` (no wall: a false event) their probabilities. The windows are
+:class:`~flapnav.flight.perception_params.DirectionParams`, except the counts of gyro
+windows: those name the features, and so the model file's inputs. The package's model is
 ``flapnav/data/direction_model.json``; the reasons are in docs/model.md (Perception).
 """
 
@@ -23,20 +25,18 @@ import numpy as np
 from flapnav.flight.body import BodyRates
 from flapnav.flight.events import Direction
 from flapnav.flight.motion import MotionHistory
+from flapnav.flight.perception_params import DirectionParams
 from flapnav.flight.strike_model import LogisticModel
 from flapnav.flight.wingbeat import HalfStroke, Wing
 
 PAIRS = tuple((wing, half) for wing in Wing for half in HalfStroke)
-AFTER_WINGBEATS = 3  # the wingbeats after the impact whose rises count (the recoil's)
-GYRO_WINDOWS = 5  # the impact's wingbeat and the four after it
+# the gyro's windows, counted in the feature names (so in the model file): the impact's
+# wingbeat and the four after it, the body's response to the touch
+GYRO_WINDOWS = 5
 # half-wingbeats from the wingbeat before the impact's to the one after: the touch itself,
 # in the half-stroke it happened in (the wingbeat's own ripple cancels against the same
 # half-stroke before the touch)
 HALF_WINDOWS = 6
-BASELINE_WINGBEATS = 3  # before the impact's wingbeat: the body's motion before the touch
-# the velocity after the impact: from one wingbeat after it (motion capture arrives ~30 ms,
-# about a wingbeat, late) for three wingbeats
-AFTER_START_WINGBEATS, AFTER_END_WINGBEATS = 1, 4
 NONE = "none"
 AXES = ("roll", "pitch", "yaw")
 FEATURES = (
@@ -51,8 +51,6 @@ FEATURES = (
     "sweep_sign",
 )
 CLASSES = (NONE, *(d.value for d in Direction))
-# the latest any feature reaches after the impact, in wingbeats: a collision waits this long
-SPAN_WINGBEATS = max(GYRO_WINDOWS - 1, AFTER_END_WINGBEATS, AFTER_WINGBEATS)
 
 Rises = Mapping[tuple[Wing, HalfStroke], float]
 
@@ -71,6 +69,12 @@ class DirectionModel(LogisticModel):
         return (None if label == NONE else Direction(label)), p
 
 
+def span_wingbeats(params: DirectionParams) -> int:
+    """The latest any feature reaches after the impact, in wingbeats: a collision waits this
+    long for the body's response."""
+    return max(GYRO_WINDOWS - 1, params.velocity_after_end_wingbeats, params.after_wingbeats)
+
+
 def direction_features(
     impact_t_s: float,
     period_s: float,
@@ -78,21 +82,22 @@ def direction_features(
     rises: Sequence[tuple[float, Rises]],
     body: BodyRates,
     motion: MotionHistory,
+    params: DirectionParams,
 ) -> np.ndarray:
     """``FEATURES`` of the touch whose first counted wingbeat ended at ``impact_t_s`` (its
     period ``period_s``; ``sweep``: the half-stroke the detector found loaded); ``rises``:
-    (end time, ρ per pair) of the recent judged wingbeats. NaN where a sensor gave nothing."""
+    (end time, ρ per pair) of the recent judged wingbeats; ``params``: the windows. NaN where
+    a sensor gave nothing."""
     p = period_s
+    after, baseline = params.after_wingbeats, params.baseline_wingbeats
     at = min(rises, key=lambda r: abs(r[0] - impact_t_s), default=None)
     first = [math.nan] * len(PAIRS)
     if at is not None and abs(at[0] - impact_t_s) < 0.5 * p:
         first = [at[1][pair] for pair in PAIRS]
-    later = [
-        r for t, r in rises if impact_t_s - 0.5 * p < t <= impact_t_s + (AFTER_WINGBEATS + 0.5) * p
-    ]
+    later = [r for t, r in rises if impact_t_s - 0.5 * p < t <= impact_t_s + (after + 0.5) * p]
     top = [max((r[pair] for r in later), default=math.nan) for pair in PAIRS]
     start = impact_t_s - p
-    base = body.mean_rad_s(start - BASELINE_WINGBEATS * p, start)
+    base = body.mean_rad_s(start - baseline * p, start)
     gyro = []
     for k in range(GYRO_WINDOWS):
         now = body.mean_rad_s(start + k * p, start + (k + 1) * p)
@@ -101,19 +106,20 @@ def direction_features(
         t0 = start - p + 0.5 * k * p
         now = body.mean_rad_s(t0, t0 + 0.5 * p)
         same_half = [
-            body.mean_rad_s(t0 - j * p, t0 - (j - 0.5) * p)
-            for j in range(2, BASELINE_WINGBEATS + 2)
+            body.mean_rad_s(t0 - j * p, t0 - (j - 0.5) * p) for j in range(2, baseline + 2)
         ]
         same_half = [r for r in same_half if r is not None]
         if now is None or not same_half:
             gyro += [math.nan] * 3
         else:
             gyro += list(np.subtract(now, np.mean(same_half, axis=0)))
-    before = motion.velocity_m_s(start - BASELINE_WINGBEATS * p, start)
-    after = motion.velocity_m_s(
-        impact_t_s + AFTER_START_WINGBEATS * p, impact_t_s + AFTER_END_WINGBEATS * p
+    before = motion.velocity_m_s(start - baseline * p, start)
+    velocity_after = motion.velocity_m_s(
+        impact_t_s + params.velocity_after_start_wingbeats * p,
+        impact_t_s + params.velocity_after_end_wingbeats * p,
     )
     velocity = [math.nan] * 2 if before is None else list(before)
-    change = [math.nan] * 2 if before is None or after is None else list(after - before)
+    missing = before is None or velocity_after is None
+    change = [math.nan] * 2 if missing else list(velocity_after - before)
     sign = 1.0 if sweep is HalfStroke.FORWARD else -1.0
     return np.array([*first, *top, *gyro, *velocity, *change, sign])

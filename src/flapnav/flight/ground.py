@@ -18,6 +18,7 @@ import numpy as np
 
 from flapnav.flight.calibration import GroundCalibration
 from flapnav.flight.events import ClearanceEstimate, ClearanceState, GroundEvent
+from flapnav.flight.perception_params import GroundParams
 from flapnav.flight.wingbeat import Wing, WingbeatStats
 
 
@@ -36,14 +37,16 @@ def invert_curve(
     clearances_chords: np.ndarray,
     currents_a: np.ndarray,
     current_a: float,
-    ceiling_fraction: float = 0.05,
+    ceiling_fraction: float,
 ) -> CurveReading:
     """Read ``current_a`` off a current-vs-clearance curve (clearances ascending).
 
     The branch above the minimum runs from the curve's lowest point (the drag minimum) up to
     the largest clearance; made non-decreasing (the measured far field scatters by a few
     tenths of a percent), it is inverted by linear interpolation. Below that minimum, the
-    nearest clearance where the curve comes back up to ``current_a`` is the alternative.
+    nearest clearance where the curve comes back up to ``current_a`` is the alternative. Above
+    the ceiling, within ``ceiling_fraction`` of the minimum's drop below the far current, the
+    curve is too flat to read.
     """
     h = np.asarray(clearances_chords, dtype=float)
     c = np.asarray(currents_a, dtype=float)
@@ -79,27 +82,18 @@ class GroundDetector:
     Args:
         calibration: the ground calibration (default: the package's); its ``band_chords``
             (default 2.8-3.8 c̄) are the band's edges.
-        smoothing_wingbeats: wingbeats averaged per reading.
-        confirm_wingbeats: wingbeats in a row a new state needs to be confirmed.
-        relative_scatter: one wingbeat's cycle-mean current scatter over its value (for the
-            estimate's uncertainty; ~0.1 % on the simulated stand).
-        ceiling_fraction: see :func:`invert_curve`.
+        params: the readings' smoothing, their confirmation, the current's scatter and the
+            curve's ceiling (:class:`~flapnav.flight.perception_params.GroundParams`).
     """
 
     def __init__(
-        self,
-        calibration: GroundCalibration | None = None,
-        *,
-        smoothing_wingbeats: int = 4,
-        confirm_wingbeats: int = 3,
-        relative_scatter: float = 0.0015,
-        ceiling_fraction: float = 0.05,
+        self, calibration: GroundCalibration | None = None, *, params: GroundParams | None = None
     ) -> None:
+        p = params or GroundParams()
+        self.params = p
         self.calibration = calibration or GroundCalibration.default()
-        self._window = (deque(maxlen=smoothing_wingbeats), deque(maxlen=smoothing_wingbeats))
-        self._confirm = confirm_wingbeats
-        self._scatter = relative_scatter / math.sqrt(smoothing_wingbeats)
-        self._ceiling_fraction = ceiling_fraction
+        self._window = (deque(maxlen=p.smoothing_wingbeats), deque(maxlen=p.smoothing_wingbeats))
+        self._scatter = p.relative_scatter / math.sqrt(p.smoothing_wingbeats)
         self._candidate: ClearanceState | None = None
         self._candidate_count = 0
         self.state: ClearanceState | None = None
@@ -129,7 +123,8 @@ class GroundDetector:
             self._candidate_count += 1
         else:
             self._candidate, self._candidate_count = estimate.state, 1
-        if self._candidate_count >= self._confirm and self._candidate is not self.state:
+        confirmed = self._candidate_count >= self.params.confirm_wingbeats
+        if confirmed and self._candidate is not self.state:
             previous, self.state = self.state, self._candidate
             return [GroundEvent(stats.t_s, self.state, previous, estimate, stats.index)]
         return []
@@ -145,7 +140,8 @@ class GroundDetector:
             low, high = self.band_edges(wing, voltage)
             lows.append(low)
             highs.append(high)
-            reading = invert_curve(h, cal.curve_a(wing, voltage), current, self._ceiling_fraction)
+            curve = cal.curve_a(wing, voltage)
+            reading = invert_curve(h, curve, current, self.params.ceiling_fraction)
             readings.append(reading)
             slope = reading.slope_a_per_chord
             sigmas.append(self._scatter * current / slope if slope > 0.0 else math.inf)

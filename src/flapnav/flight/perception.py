@@ -19,23 +19,17 @@ import numpy as np
 from flapnav.flight.body import BodyRates
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.collision import StrikeDetector, strike_like
-from flapnav.flight.direction import SPAN_WINGBEATS, DirectionModel, direction_features
+from flapnav.flight.direction import DirectionModel, direction_features, span_wingbeats
 from flapnav.flight.events import ClearanceEstimate, CollisionEvent, Event
 from flapnav.flight.ground import GroundDetector
 from flapnav.flight.gust import GustDetector
 from flapnav.flight.inflight import FlightModel
 from flapnav.flight.motion import MotionHistory, yaw_of_quat
+from flapnav.flight.perception_params import PerceptionParams
 from flapnav.flight.reference import FlightReference
 from flapnav.flight.strike_model import StrikeModel
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats, WingbeatTracker, WingStats
 from flapnav.frames import SensorFrame
-
-# s: the longest a collision event is confirmed after its first counted wingbeat: the strike
-# window (40 wingbeats, about 1.2 s) and a margin for slower wingbeats. The gyro and motion
-# capture are kept for this and the direction classifier's look-back before the impact.
-CONFIRM_AFTER_IMPACT_S = 1.9
-LOOKBACK_S = 0.3  # the classifier's look-back: five wingbeats, with a margin
-RISE_HISTORY_WINGBEATS = 80  # the judged wingbeats' rises kept: CONFIRM_AFTER_IMPACT_S and more
 
 
 def split_of(wing: WingStats) -> float:
@@ -58,15 +52,17 @@ class WingbeatRecord:
 class Perception:
     """Wingbeat tracker + ground, strike and gust detectors.
 
-    Wingbeats with an amplitude or bias more than ``range_margin_v`` beyond the calibrations'
-    ranges, a split beyond ``max_split`` or among the first ``settle_wingbeats`` are skipped
-    (:attr:`skipped_wingbeats`); those rising beyond ``strike_like_rise`` in a strike's shape
-    are kept from the ground detector. ``record=True`` keeps every wingbeat in
-    :attr:`history`. ``mounted``: the body is held (a test stand), and strikes are judged by the
-    package's fitted strike classifier, which was fitted there (in flight: by the hand-set
-    rules). A ``direction_model`` (:mod:`flapnav.flight.direction`) gives each collision
-    event its direction once the body's response is in, and drops the events it finds no
-    wall in. A ``reference`` is fed and used as :meth:`update` says."""
+    Every hand-set number comes from ``params`` (:mod:`flapnav.flight.perception_params`),
+    each detector given its table. Wingbeats with an amplitude or bias more than
+    ``pipeline.range_margin_v`` beyond the calibrations' ranges, a split beyond ``max_split``
+    or among the first ``settle_wingbeats`` are skipped (:attr:`skipped_wingbeats`); those
+    rising beyond ``strike_like_rise`` in a strike's shape are kept from the ground
+    detector. ``record=True`` keeps every wingbeat in :attr:`history`. ``mounted``: the body
+    is held (a test stand), and strikes are judged by the package's fitted strike
+    classifier, which was fitted there (in flight: by the hand-set rules). A
+    ``direction_model`` (:mod:`flapnav.flight.direction`) gives each collision event its
+    direction once the body's response is in, and drops the events it finds no wall in. A
+    ``reference`` (built with ``params.reference``) is fed and used as :meth:`update` says."""
 
     def __init__(
         self,
@@ -79,43 +75,43 @@ class Perception:
         record: bool = False,
         mounted: bool = False,
         direction_model: DirectionModel | None = None,
-        strike_like_rise: float = 0.5,
-        range_margin_v: float = 0.25,
-        max_split: float = 0.03,
-        settle_wingbeats: int = 4,
+        params: PerceptionParams | None = None,
     ) -> None:
+        self.params = params = params or PerceptionParams()
+        gate = params.pipeline
         self._pending: list[tuple[CollisionEvent, float]] = []
         ground = ground or GroundCalibration.default()
         bounds = bounds or WallBounds.default()
-        self.tracker = tracker or WingbeatTracker()
+        self.tracker = tracker or WingbeatTracker(params.wingbeats)
         self.reference = reference
         self.sensed = False
         self.bias_response = ground.bias_response
-        self.ground = GroundDetector(ground)
+        self.ground = GroundDetector(ground, params=params.ground)
         self.strikes = StrikeDetector(
             bounds,
             model=flight_model or FlightModel.default(),
             strike_model=StrikeModel.default() if mounted else None,
+            params=params.strikes,
+            shape=params.strike_shape,
         )
-        history_s = LOOKBACK_S + CONFIRM_AFTER_IMPACT_S
+        history_s = gate.lookback_s + gate.confirm_after_impact_s
         self.body = BodyRates(history_s=history_s)
         self.motion = MotionHistory(history_s=history_s)
         self.direction_model = direction_model
-        self._rise_history: deque[tuple[float, dict]] = deque(maxlen=RISE_HISTORY_WINGBEATS)
+        self._span_wingbeats = span_wingbeats(params.direction)
+        self._rise_history: deque[tuple[float, dict]] = deque(maxlen=gate.rise_history_wingbeats)
         self.dropped_events: list[CollisionEvent] = []
-        self.gusts = GustDetector(bounds)
-        self.strike_like_rise = strike_like_rise
+        self.gusts = GustDetector(bounds, params=params.gusts, shape=params.strike_shape)
+        margin = gate.range_margin_v
         self.voltage_range_v = (
-            max(min(ground.voltages_v), min(bounds.voltages_v)) - range_margin_v,
-            min(max(ground.voltages_v), max(bounds.voltages_v)) + range_margin_v,
+            max(min(ground.voltages_v), min(bounds.voltages_v)) - margin,
+            min(max(ground.voltages_v), max(bounds.voltages_v)) + margin,
         )
         if self.bias_response is None:
-            self.bias_range_v = (-range_margin_v, range_margin_v)
+            self.bias_range_v = (-margin, margin)
         else:
             b = self.bias_response.biases_v
-            self.bias_range_v = (min(b) - range_margin_v, max(b) + range_margin_v)
-        self.settle_wingbeats = settle_wingbeats
-        self.max_split = max_split
+            self.bias_range_v = (min(b) - margin, max(b) + margin)
         self.skipped_wingbeats = 0
         self.events: list[Event] = []
         self.history: list[WingbeatRecord] | None = [] if record else None
@@ -191,10 +187,11 @@ class Perception:
         """Whether both wings' amplitude, bias and split lie inside what the calibrations
         cover (they were all made with equal half-strokes)."""
         (v_lo, v_hi), (b_lo, b_hi) = self.voltage_range_v, self.bias_range_v
+        max_split = self.params.pipeline.max_split
         return all(
             v_lo <= w.amplitude_v <= v_hi
             and b_lo <= w.bias_v <= b_hi
-            and abs(split_of(w)) <= self.max_split
+            and abs(split_of(w)) <= max_split
             for w in (stats.left, stats.right)
         )
 
@@ -223,7 +220,8 @@ class Perception:
 
     def update_wingbeat(self, stats: WingbeatStats) -> list[Event]:
         """Feed one completed wingbeat to the detectors (bias-corrected first)."""
-        if stats.index < self.settle_wingbeats or not self.calibrated(stats):
+        gate = self.params.pipeline
+        if stats.index < gate.settle_wingbeats or not self.calibrated(stats):
             self.skipped_wingbeats += 1
             if self.history is not None:
                 self.history.append(WingbeatRecord(stats, None, {}))
@@ -241,7 +239,7 @@ class Perception:
         released = self._release(t_end) if self._pending else []
         events: list[Event] = list(self.gusts.update(stats))
         rises = self.strikes.last_rises
-        disturbed = strike_like(rises, self.strike_like_rise)
+        disturbed = strike_like(rises, gate.strike_like_rise, self.params.strike_shape)
         events += self.ground.update(stats, disturbed=disturbed)
         if self.history is not None:
             self.history.append(
@@ -262,12 +260,14 @@ class Perception:
         return self._release(math.inf)
 
     def _release(self, t_s: float) -> list[Event]:
-        """The collision events held back until ``direction.SPAN_WINGBEATS`` after their first
-        counted wingbeat (the body's response to the touch), judged (:meth:`_judged`)."""
+        """The collision events held back until :func:`~flapnav.flight.direction.span_wingbeats`
+        after their first counted wingbeat (the body's response to the touch), judged
+        (:meth:`_judged`)."""
         ready, waiting = [], []
+        span = self._span_wingbeats
         for event, period in self._pending:
             impact = event.t_s if event.impact_t_s is None else event.impact_t_s
-            (ready if t_s >= impact + SPAN_WINGBEATS * period else waiting).append((event, period))
+            (ready if t_s >= impact + span * period else waiting).append((event, period))
         self._pending = waiting
         released: list[Event] = []
         for event, period in ready:
@@ -284,7 +284,13 @@ class Perception:
         direction it finds most probable (None: it finds no wall)."""
         impact = event.t_s if event.impact_t_s is None else event.impact_t_s
         values = direction_features(
-            impact, period_s, event.direction.sweep, self._rise_history, self.body, self.motion
+            impact,
+            period_s,
+            event.direction.sweep,
+            self._rise_history,
+            self.body,
+            self.motion,
+            self.params.direction,
         )
         event = replace(event, direction_features=tuple(float(v) for v in values))
         if self.direction_model is None:

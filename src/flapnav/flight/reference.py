@@ -15,9 +15,8 @@ from dataclasses import replace
 import numpy as np
 
 from flapnav.flight.calibration import FIT_CLEARANCE_CHORDS, GroundCalibration, WallBounds
+from flapnav.flight.perception_params import ReferenceParams
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
-
-MIN_DEPTH_GAIN, MAX_DEPTH_GAIN = 0.5, 2.0  # beyond these a fit amplifies noise, not depth
 
 
 class FlightReference:
@@ -25,16 +24,20 @@ class FlightReference:
 
     (s, s·k) per wing is a linear least-squares fit with a weak prior k = 1, worth
     ``prior_wingbeats`` wingbeats at 3.3 c̄, so that a reference made far from the ground
-    alone gives k = 1. Each half-stroke's scale is against the stand's free half-stroke
-    current at that clearance."""
+    alone gives k = 1; k is held within [``min_depth_gain``, ``max_depth_gain``]
+    (:class:`~flapnav.flight.perception_params.ReferenceParams`). Each half-stroke's scale
+    is against the stand's free half-stroke current at that clearance."""
 
     def __init__(
-        self, ground: GroundCalibration, bounds: WallBounds, prior_wingbeats: float = 1.0
+        self,
+        ground: GroundCalibration,
+        bounds: WallBounds,
+        params: ReferenceParams | None = None,
     ) -> None:
         self.ground = ground
         self.bounds = bounds
+        self.params = params or ReferenceParams()
         self._far = max(ground.clearances_chords)
-        self._prior = prior_wingbeats
         # per wing: normal equations of i = a·c_far − b·(c_far − c(h)) (a = s, b = s·k)
         self._normal = np.zeros((2, 2, 2))
         self._rhs = np.zeros((2, 2))
@@ -69,11 +72,12 @@ class FlightReference:
         for w in range(2):
             # the prior b = a (k = 1), weighted as prior_wingbeats wingbeats at 3.3 c̄
             depth = self._depth_sum[w] / self.wingbeats
-            weight = self._prior * depth * depth
+            weight = self.params.prior_wingbeats * depth * depth
             prior = weight * np.array([[1.0, -1.0], [-1.0, 1.0]])
             a, b = np.linalg.solve(self._normal[w] + prior, self._rhs[w])
             self.cycle_scale[w] = a
-            self.depth_gain[w] = min(max(b / a, MIN_DEPTH_GAIN), MAX_DEPTH_GAIN)
+            low, high = self.params.min_depth_gain, self.params.max_depth_gain
+            self.depth_gain[w] = min(max(b / a, low), high)
         self.half_scale = self._half_sums[:, :, 0] / self._half_sums[:, :, 1]
 
     def correct(self, stats: WingbeatStats) -> WingbeatStats:

@@ -17,11 +17,11 @@ from functools import lru_cache
 
 from scipy import signal
 
+from flapnav.flight.perception_params import WingbeatParams
 from flapnav.frames import SensorFrame
 
-LOW_PASS_CUTOFF_HZ = 200.0  # paper
-LOW_PASS_ORDER = 2
-MIN_DESIGN_RATE_FACTOR = 2.5  # designs never use a rate below 2.5 × the cutoff
+# designs never use a rate below 2.5 × the cutoff: the cutoff stays clear of the design's Nyquist
+MIN_DESIGN_RATE_FACTOR = 2.5
 
 
 class Wing(enum.Enum):
@@ -107,7 +107,7 @@ class LowPass:
 
     __slots__ = ("_cutoff_hz", "_order", "_state")
 
-    def __init__(self, cutoff_hz: float = LOW_PASS_CUTOFF_HZ, order: int = LOW_PASS_ORDER) -> None:
+    def __init__(self, cutoff_hz: float, order: int) -> None:
         if order < 1:
             raise ValueError(f"filter order must be at least 1, not {order}")
         self._cutoff_hz = float(cutoff_hz)
@@ -264,22 +264,16 @@ class WingbeatTracker:
 
     Use :meth:`update` (or :meth:`update_frame`) once per sample; it returns a
     :class:`WingbeatStats` on the sample that completes a wingbeat (both wings closed a
-    cycle), else ``None``. Crossings need a hysteresis of ``hysteresis_fraction`` of the
-    amplitude; cycles outside [``min_period_s``, ``max_period_s``] (a stopped motor, a
-    glitch) are dropped. :attr:`filtered_current_a` holds the latest low-passed currents.
+    cycle), else ``None``. Crossings need a hysteresis of ``params.hysteresis_fraction`` of
+    the amplitude; cycles outside [``min_period_s``, ``max_period_s``] (a stopped motor, a
+    glitch) are dropped (:class:`~flapnav.flight.perception_params.WingbeatParams`).
+    :attr:`filtered_current_a` holds the latest low-passed currents.
     """
 
-    def __init__(
-        self,
-        cutoff_hz: float = LOW_PASS_CUTOFF_HZ,
-        order: int = LOW_PASS_ORDER,
-        hysteresis_fraction: float = 0.05,
-        min_amplitude_v: float = 0.5,
-        min_period_s: float = 1.0 / 100.0,
-        max_period_s: float = 1.0 / 10.0,
-    ) -> None:
-        self._filters = (LowPass(cutoff_hz, order), LowPass(cutoff_hz, order))
-        args = (hysteresis_fraction, min_amplitude_v, min_period_s, max_period_s)
+    def __init__(self, params: WingbeatParams | None = None) -> None:
+        p = params or WingbeatParams()
+        self._filters = (LowPass(p.cutoff_hz, p.filter_order), LowPass(p.cutoff_hz, p.filter_order))
+        args = (p.hysteresis_fraction, p.min_amplitude_v, p.min_period_s, p.max_period_s)
         self._wings = (_WingCycle(*args), _WingCycle(*args))
         self._pending: tuple[list[WingStats], list[WingStats]] = ([], [])
         self._t_prev_s: float | None = None
