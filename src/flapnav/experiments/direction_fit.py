@@ -110,12 +110,13 @@ def labelled_events(
 ) -> tuple[np.ndarray, list[str], list[str]]:
     """A recording's collision events: direction features (events × ``FEATURES``), labels
     (from its label file) and the detector's own directions."""
-    from flapnav.experiments.sense import replay
+    from flapnav.experiments.sense import replay, with_pad_marks
     from flapnav.recorded import read_recording
 
     path = Path(recording_path)
     touches = read_touch_labels(Path(labels_path))
-    perception = replay(read_recording(path), GroundCalibration.default(), WallBounds.default())
+    recording = with_pad_marks(read_recording(path))
+    perception = replay(recording, GroundCalibration.default(), WallBounds.default())
     events = [e for e in perception.events if isinstance(e, CollisionEvent)]
     period = float(np.median([r.stats.period_s for r in perception.history or []] or [0.0]))
     features = np.array([e.direction_features for e in events], dtype=float)

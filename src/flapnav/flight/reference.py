@@ -15,9 +15,8 @@ from dataclasses import replace
 import numpy as np
 
 from flapnav.flight.calibration import FIT_CLEARANCE_CHORDS, GroundCalibration, WallBounds
+from flapnav.flight.perception_params import ReferenceParams
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
-
-MIN_DEPTH_GAIN, MAX_DEPTH_GAIN = 0.5, 2.0  # beyond these a fit amplifies noise, not depth
 
 
 class FlightReference:
@@ -25,16 +24,20 @@ class FlightReference:
 
     (s, s·k) per wing is a linear least-squares fit with a weak prior k = 1, worth
     ``prior_wingbeats`` wingbeats at 3.3 c̄, so that a reference made far from the ground
-    alone gives k = 1. Each half-stroke's scale is against the stand's free half-stroke
-    current at that clearance."""
+    alone gives k = 1; k is held within [``min_depth_gain``, ``max_depth_gain``]
+    (:class:`~flapnav.flight.perception_params.ReferenceParams`). Each half-stroke's scale
+    is against the stand's free half-stroke current at that clearance."""
 
     def __init__(
-        self, ground: GroundCalibration, bounds: WallBounds, prior_wingbeats: float = 1.0
+        self,
+        ground: GroundCalibration,
+        bounds: WallBounds,
+        params: ReferenceParams | None = None,
     ) -> None:
         self.ground = ground
         self.bounds = bounds
+        self.params = params or ReferenceParams()
         self._far = max(ground.clearances_chords)
-        self._prior = prior_wingbeats
         # per wing: normal equations of i = a·c_far − b·(c_far − c(h)) (a = s, b = s·k)
         self._normal = np.zeros((2, 2, 2))
         self._rhs = np.zeros((2, 2))
@@ -69,11 +72,12 @@ class FlightReference:
         for w in range(2):
             # the prior b = a (k = 1), weighted as prior_wingbeats wingbeats at 3.3 c̄
             depth = self._depth_sum[w] / self.wingbeats
-            weight = self._prior * depth * depth
+            weight = self.params.prior_wingbeats * depth * depth
             prior = weight * np.array([[1.0, -1.0], [-1.0, 1.0]])
             a, b = np.linalg.solve(self._normal[w] + prior, self._rhs[w])
             self.cycle_scale[w] = a
-            self.depth_gain[w] = min(max(b / a, MIN_DEPTH_GAIN), MAX_DEPTH_GAIN)
+            low, high = self.params.min_depth_gain, self.params.max_depth_gain
+            self.depth_gain[w] = min(max(b / a, low), high)
         self.half_scale = self._half_sums[:, :, 0] / self._half_sums[:, :, 1]
 
     def correct(self, stats: WingbeatStats) -> WingbeatStats:
@@ -104,27 +108,24 @@ class FlightReference:
         return replace(stats, left=wings[0], right=wings[1])
 
 
-PAD_RADIUS_M = 0.15  # over the flat floor it took off from (a hover drifts some centimetres)
-STEADY_S = 0.3  # a height held this long is a hover, not the climb or the descent
-STEADY_M = 0.003  # ... within this: a tenth of a chord
-DRIVE_OFF_V = 0.5  # below this the motors are off: the robot rests on its gear
-
-
 def pad_marks(
     t_s: np.ndarray,
     drive_v: np.ndarray,
     mocap_m: np.ndarray,
     rest_stroke_plane_m: float,
     chord_m: float,
+    params: ReferenceParams | None = None,
 ) -> np.ndarray:
     """Known-clearance marks (``reference_clearance_chords``) for a recording without them,
     from its motion capture (N × 3, NaN where no sample arrived): from take-off until the
-    robot first leaves the pad, a height held steady for ``STEADY_S`` is a known clearance
-    over the floor it rested on (the stroke plane ``rest_stroke_plane_m`` above it at
-    rest), the rest of that time is marked 0 (the manoeuvre), and everything after NaN."""
+    robot first goes ``pad_radius_m`` from where it rested, a height held within
+    ``pad_steady_m`` for ``pad_steady_s`` is a known clearance over the floor it rested on
+    (the stroke plane ``rest_stroke_plane_m`` above it at rest), the rest of that time is
+    marked 0 (the manoeuvre), and everything after NaN."""
+    params = params or ReferenceParams()
     marks = np.full(len(t_s), np.nan)
     arrived = np.flatnonzero(np.isfinite(mocap_m[:, 0]))
-    off = np.abs(drive_v) < DRIVE_OFF_V
+    off = np.abs(drive_v) < params.pad_drive_off_v
     resting = arrived[off[arrived] & (np.cumsum(~off)[arrived] == 0)]
     if arrived.size == 0 or resting.size == 0:
         return marks
@@ -136,16 +137,16 @@ def pad_marks(
     for k in range(start, len(t_s)):
         if k_next < arrived.size and arrived[k_next] == k:
             x, y, z = mocap_m[k]
-            if np.hypot(x - rest[0], y - rest[1]) > PAD_RADIUS_M:
+            if np.hypot(x - rest[0], y - rest[1]) > params.pad_radius_m:
                 break  # left the pad: sensing from here on
             history.append((float(t_s[k]), float(z)))
-            while history[0][0] < t_s[k] - STEADY_S:
+            while history[0][0] < t_s[k] - params.pad_steady_s:
                 history.pop(0)
             heights = [h for _, h in history]
-            steady = history[-1][0] - history[0][0] >= 0.9 * STEADY_S and (
-                max(heights) - min(heights) <= STEADY_M
+            steady = history[-1][0] - history[0][0] >= 0.9 * params.pad_steady_s and (
+                max(heights) - min(heights) <= params.pad_steady_m
             )
-            risen = z - rest[2] > STEADY_M
+            risen = z - rest[2] > params.pad_steady_m
             mark = (z - rest[2] + rest_stroke_plane_m) / chord_m if steady and risen else 0.0
             k_next += 1
         marks[k] = mark
