@@ -20,6 +20,7 @@ import numpy as np
 
 from flapnav.config import WHOLE_FILE, ConfigError
 from flapnav.flight.motion import yaw_of_quat
+from flapnav.frames import SENSOR_COLUMNS
 
 REQUIRED_COLUMNS = ("t_s", "voltage_left_v", "voltage_right_v", "current_left_a", "current_right_a")
 GYRO_COLUMNS = ("gyro_x_rad_s", "gyro_y_rad_s", "gyro_z_rad_s")
@@ -29,15 +30,7 @@ IMU_COLUMNS = (
     "accel_y_m_s2",
     "accel_z_m_s2",
 )
-MOCAP_COLUMNS = (
-    "mocap_x_m",
-    "mocap_y_m",
-    "mocap_z_m",
-    "mocap_qw",
-    "mocap_qx",
-    "mocap_qy",
-    "mocap_qz",
-)
+MOCAP_COLUMNS = tuple(name for name in SENSOR_COLUMNS if name.startswith("mocap_"))
 REFERENCE_COLUMN = "reference_clearance_chords"
 OPTIONAL_COLUMNS = (*IMU_COLUMNS, *MOCAP_COLUMNS, REFERENCE_COLUMN)
 MIN_RATE_HZ = 1000.0  # median sample rate: the 200 Hz filter and wingbeat phase need it

@@ -98,23 +98,27 @@ def _cmd_ground_effect(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_rates(how: str, report: dict, rates: Sequence[tuple[str, str]]) -> None:
+    """One line per (key, text) of ``rates``: the report's rate, its 95 % interval and n."""
+    for key, text in rates:
+        r = report[key]
+        low, high = r["ci95"] or (float("nan"), float("nan"))
+        print(
+            f"{how}: {text} {100 * r['rate']:.1f} % [{100 * low:.1f}, {100 * high:.1f}] of {r['n']}"
+        )
+
+
 def _cmd_perception(args: argparse.Namespace) -> int:
     from flapnav.experiments.perception_fit import calibrate_perception
 
     with marked_if_stopped(args.out, "perception calibration"):
         model = calibrate_perception(args.out, args.trials, args.held_out, args.workers, args.seed)
-    report = model.report or {}
-    for key, text in (
+    rates = (
         ("struck_detected", "struck wingbeats detected"),
         ("struck_right", "struck wingbeats classified right"),
         ("free_flagged", "free wingbeats flagged"),
-    ):
-        r = report[key]
-        low, high = r["ci95"] or (float("nan"), float("nan"))
-        print(
-            f"held out: {text} {100 * r['rate']:.1f} % "
-            f"[{100 * low:.1f}, {100 * high:.1f}] of {r['n']}"
-        )
+    )
+    _print_rates("held out", model.report or {}, rates)
     print(f"wrote {args.out}/strike_model.json, perception_report.json, perception_confusion.png")
     return 0
 
@@ -146,19 +150,13 @@ def _cmd_direction(args: argparse.Namespace) -> int:
         except ValueError as err:
             print(f"flapnav calibrate direction: {err}", file=sys.stderr)
             return 1
-    report = model.report or {}
-    for key, text in (
+    rates = (
         ("wall_right", "events of a wall classified right"),
         ("first_wall_right", "flights' first events classified right"),
         ("false_found", "events of no wall found false"),
         ("wall_dropped", "events of a wall dropped"),
-    ):
-        r = report[key]
-        low, high = r["ci95"] or (float("nan"), float("nan"))
-        print(
-            f"cross-validated by flight: {text} {100 * r['rate']:.1f} % "
-            f"[{100 * low:.1f}, {100 * high:.1f}] of {r['n']}"
-        )
+    )
+    _print_rates("cross-validated by flight", model.report or {}, rates)
     print(f"wrote {args.out}/direction_model.json, direction_report.json, direction_confusion.png")
     return 0
 
