@@ -26,9 +26,9 @@ import numpy as np
 
 from flapnav import __version__
 from flapnav.benchmark.score import read_truth, touch_episodes
-from flapnav.benchmark.summary import wilson_interval
 from flapnav.config import WHOLE_FILE, ConfigError
 from flapnav.experiments.executor import Task, run_tasks
+from flapnav.experiments.perception_fit import confusion_figure, rated
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.direction import CLASSES, FEATURES, NONE, DirectionModel
 from flapnav.flight.events import CollisionEvent, Direction
@@ -96,9 +96,8 @@ def event_label(
     event: CollisionEvent, period_s: float, touches: Sequence[tuple[float, float, str]]
 ) -> str:
     """The direction of the first touch under the event's first counted wingbeat, or none."""
-    impact = event.t_s if event.impact_t_s is None else event.impact_t_s
-    lo = impact - LABEL_BEFORE_WINGBEATS * period_s
-    hi = impact + LABEL_AFTER_WINGBEATS * period_s
+    lo = event.onset_t_s - LABEL_BEFORE_WINGBEATS * period_s
+    hi = event.onset_t_s + LABEL_AFTER_WINGBEATS * period_s
     for start, end, direction in touches:
         if start <= hi and end >= lo:
             return direction
@@ -110,13 +109,12 @@ def labelled_events(
 ) -> tuple[np.ndarray, list[str], list[str]]:
     """A recording's collision events: direction features (events × ``FEATURES``), labels
     (from its label file) and the detector's own directions."""
-    from flapnav.experiments.sense import replay, with_pad_marks
+    from flapnav.experiments.sense import replay
     from flapnav.recorded import read_recording
 
     path = Path(recording_path)
     touches = read_touch_labels(Path(labels_path))
-    recording = with_pad_marks(read_recording(path))
-    perception = replay(recording, GroundCalibration.default(), WallBounds.default())
+    perception = replay(read_recording(path), GroundCalibration.default(), WallBounds.default())
     events = [e for e in perception.events if isinstance(e, CollisionEvent)]
     period = float(np.median([r.stats.period_s for r in perception.history or []] or [0.0]))
     features = np.array([e.direction_features for e in events], dtype=float)
@@ -190,10 +188,6 @@ def _per_class(
     return w, b
 
 
-def _rate(hits: int, n: int) -> dict[str, Any]:
-    return {"rate": hits / n if n else None, "n": n, "ci95": wilson_interval(hits, n)}
-
-
 def direction_report(
     predicted: Sequence[str], labels: Sequence[str], first: Sequence[bool]
 ) -> dict[str, Any]:
@@ -204,10 +198,10 @@ def direction_report(
     confusion = [[int(np.sum((y == a) & (p == b))) for b in CLASSES] for a in CLASSES]
     return {
         "events": len(y),
-        "wall_right": _rate(int(np.sum(p[wall] == y[wall])), int(wall.sum())),
-        "first_wall_right": _rate(int(np.sum((p == y)[wall & f])), int((wall & f).sum())),
-        "false_found": _rate(int(np.sum(p[~wall] == NONE)), int((~wall).sum())),
-        "wall_dropped": _rate(int(np.sum(p[wall] == NONE)), int(wall.sum())),
+        "wall_right": rated(int(np.sum(p[wall] == y[wall])), int(wall.sum())),
+        "first_wall_right": rated(int(np.sum((p == y)[wall & f])), int((wall & f).sum())),
+        "false_found": rated(int(np.sum(p[~wall] == NONE)), int((~wall).sum())),
+        "wall_dropped": rated(int(np.sum(p[wall] == NONE)), int(wall.sum())),
         "classes": list(CLASSES),
         "confusion": confusion,
     }
@@ -315,8 +309,6 @@ def calibrate_directions(
     report["folds"] = FOLDS
     model = replace(fit_direction_model(features, labels, source, hidden), report=report)
     write_json_atomic(out_dir / "direction_report.json", {"source": source, **report})
-    from flapnav.experiments.perception_fit import confusion_figure
-
     right = report["wall_right"]
     confusion_figure(
         report,

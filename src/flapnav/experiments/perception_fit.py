@@ -98,7 +98,8 @@ def fit_strike_model(features: np.ndarray, labels: np.ndarray, source: str) -> S
     return StrikeModel(mean, scale, fit.coef_[order], fit.intercept_[order], source)
 
 
-def _rate(hits: int, n: int) -> dict[str, Any]:
+def rated(hits: int, n: int) -> dict[str, Any]:
+    """A rate for a report: ``rate`` (None of nothing), ``n`` and its Wilson 95 % ``ci95``."""
     return {"rate": hits / n if n else None, "n": n, "ci95": wilson_interval(hits, n)}
 
 
@@ -110,9 +111,9 @@ def held_out_report(model: StrikeModel, features: np.ndarray, labels: np.ndarray
     confusion = [[int(np.sum((labels == t) & (predicted == p))) for p in CLASSES] for t in CLASSES]
     return {
         "wingbeats": len(labels),
-        "struck_detected": _rate(int(np.sum(predicted[struck] != FREE)), int(struck.sum())),
-        "struck_right": _rate(int(np.sum(predicted[struck] == labels[struck])), int(struck.sum())),
-        "free_flagged": _rate(int(np.sum(predicted[~struck] != FREE)), int((~struck).sum())),
+        "struck_detected": rated(int(np.sum(predicted[struck] != FREE)), int(struck.sum())),
+        "struck_right": rated(int(np.sum(predicted[struck] == labels[struck])), int(struck.sum())),
+        "free_flagged": rated(int(np.sum(predicted[~struck] != FREE)), int((~struck).sum())),
         "classes": list(CLASSES),
         "confusion": confusion,
     }

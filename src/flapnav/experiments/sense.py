@@ -15,8 +15,10 @@ to the flying robot on those samples first, as in flight.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+
+import numpy as np
 
 from flapnav.experiments import perception_figures as figures
 from flapnav.flight.calibration import GroundCalibration, WallBounds
@@ -27,7 +29,8 @@ from flapnav.flight.perception import Perception, WingbeatRecord
 from flapnav.flight.perception_params import PERCEPTION_FILE, PerceptionParams, write_perception
 from flapnav.flight.reference import FlightReference, pad_marks
 from flapnav.logs import write_json_atomic
-from flapnav.recorded import Recording, read_recording
+from flapnav.params import RobotParams, rest_stroke_plane_height_m
+from flapnav.recorded import REFERENCE_COLUMN, Recording, read_recording
 from flapnav.rundir import claim_output_dir
 
 
@@ -53,8 +56,10 @@ def replay(
     """A recording fed sample by sample to a recording :class:`Perception` (referenced to
     the flying robot where the recording says so), as in flight; ``mounted``: recorded on a
     test stand; ``direction_model``: the collision events' judge; ``params``: what it is
-    tuned by (:class:`Perception`)."""
+    tuned by (:class:`Perception`). A recording without known-clearance marks is marked from
+    its own take-off first (:func:`with_pad_marks`)."""
     params = params or PerceptionParams()
+    recording = with_pad_marks(recording, params)
     referenced = recording.has_reference
     reference = FlightReference(ground, bounds, params.reference) if referenced else None
     perception = Perception(
@@ -80,13 +85,6 @@ def with_pad_marks(recording: Recording, params: PerceptionParams | None = None)
     robot's geometry and ``params.reference``); any other as it is."""
     if recording.has_reference or not recording.has_mocap:
         return recording
-    from dataclasses import replace
-
-    import numpy as np
-
-    from flapnav.params import RobotParams, rest_stroke_plane_height_m
-    from flapnav.recorded import REFERENCE_COLUMN
-
     design = RobotParams()
     c = recording.columns
     mocap = np.column_stack((c["mocap_x_m"], c["mocap_y_m"], c["mocap_z_m"]))
@@ -115,7 +113,7 @@ def sense(
     ``mounted``: recorded on a test stand (strikes judged by the fitted classifier);
     ``params``: what perception is tuned by (default: the package's)."""
     params = params or PerceptionParams()
-    recording = with_pad_marks(read_recording(path), params)
+    recording = read_recording(path)
     ground = ground or GroundCalibration.default()
     bounds = bounds or WallBounds.default()
     judge = None if mounted else DirectionModel.default()

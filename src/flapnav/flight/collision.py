@@ -21,9 +21,8 @@ from flapnav.flight.events import CollisionEvent, Direction
 from flapnav.flight.inflight import FlightModel, features
 from flapnav.flight.perception_params import StrikeParams, StrikeShapeParams
 from flapnav.flight.strike_model import FREE, StrikeModel, strike_features
-from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
+from flapnav.flight.wingbeat import PAIRS, HalfStroke, Wing, WingbeatStats
 
-PAIRS = tuple((wing, sweep) for wing in Wing for sweep in HalfStroke)
 SHAPE = StrikeShapeParams()  # the default strike shape
 
 
@@ -222,7 +221,6 @@ class StrikeDetector:
         self.params, self.shape = p, shape
         self.bounds = bounds or WallBounds.default()
         self.strike_model = strike_model
-        self._last_stats: WingbeatStats | None = None
         # the rises of the last judged wingbeats: each half-stroke's plateau
         self._judged: deque[dict[tuple[Wing, HalfStroke], float]] = deque(
             maxlen=p.plateau_wingbeats
@@ -262,7 +260,6 @@ class StrikeDetector:
         self._apart = differential > self.params.max_differential_v
         steady_apart = self._apart and was_apart
         in_flight = rates is not None
-        self._last_stats = stats
         fitted = self.strike_model is not None
         found = None
         if fitted:
@@ -301,9 +298,9 @@ class StrikeDetector:
     def last_strike_features(self) -> np.ndarray | None:
         """The last judged wingbeat's strike features (``strike_model.FEATURES``), None
         before the first."""
-        if self._last_stats is None:
+        if self._previous is None:
             return None
-        stats = self._last_stats
+        stats = self._previous
         return strike_features(stats, self.last_rises, self.reference.free_a(stats))
 
     def _sudden(self, wing: Wing, half: HalfStroke, top: float) -> bool:

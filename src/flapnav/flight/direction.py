@@ -4,14 +4,16 @@ Once the detector has confirmed a collision (:mod:`flapnav.flight.collision`) an
 response to it has been measured, ``direction_features`` describes the touch around its
 first counted wingbeat (impact): each half-stroke's rise ρ then and at most over the three
 wingbeats after, the body rates' departure (gyro) over that wingbeat and the four after from
-their mean over the three before, and the horizontal velocity (motion capture, heading
-frame) before the impact and its change after. A multinomial logistic model
-(:class:`DirectionModel`, fitted by ``flapnav calibrate direction`` on flights labelled
-from their truth, or on a real robot's logs with a label file) gives the six directions and
-``none`` (no wall: a false event) their probabilities. The windows are
-:class:`~flapnav.flight.perception_params.DirectionParams`, except the counts of gyro
-windows: those name the features, and so the model file's inputs. The package's model is
-``flapnav/data/direction_model.json``; the reasons are in docs/model.md (Perception).
+their mean over the three before and per half-wingbeat around it from the same half of the
+wingbeats before, and the horizontal velocity (motion capture, heading frame) before the
+impact and its change after. A fitted classifier (:class:`DirectionModel`: one hidden
+layer of rectified units and a multinomial logistic output, fitted by ``flapnav calibrate
+direction`` on flights labelled from their truth, or on a real robot's logs with a label
+file) gives the six directions and ``none`` (no wall: a false event) their probabilities.
+The windows are :class:`~flapnav.flight.perception_params.DirectionParams`, except the
+counts of gyro windows: those name the features, and so the model file's inputs. The
+package's model is ``flapnav/data/direction_model.json``; the reasons are in docs/model.md
+(Perception).
 """
 
 from __future__ import annotations
@@ -27,9 +29,8 @@ from flapnav.flight.events import Direction
 from flapnav.flight.motion import MotionHistory
 from flapnav.flight.perception_params import DirectionParams
 from flapnav.flight.strike_model import LogisticModel
-from flapnav.flight.wingbeat import HalfStroke, Wing
+from flapnav.flight.wingbeat import PAIRS, HalfStroke, Wing
 
-PAIRS = tuple((wing, half) for wing in Wing for half in HalfStroke)
 # the gyro's windows, counted in the feature names (so in the model file): the impact's
 # wingbeat and the four after it, the body's response to the touch
 GYRO_WINDOWS = 5
@@ -56,7 +57,7 @@ Rises = Mapping[tuple[Wing, HalfStroke], float]
 
 
 class DirectionModel(LogisticModel):
-    """The direction classifier's standardisation and logistic weights (:class:`LogisticModel`)."""
+    """The direction classifier's standardisation and weights (:class:`LogisticModel`)."""
 
     FORMAT: ClassVar[str] = "flapnav.direction_model/1"
     FEATURES: ClassVar[tuple[str, ...]] = FEATURES

@@ -101,6 +101,11 @@ class CollisionEvent:
 
     kind = EventKind.COLLISION
 
+    @property
+    def onset_t_s(self) -> float:
+        """The likeliest moment of contact: ``impact_t_s``, or the confirmation without one."""
+        return self.t_s if self.impact_t_s is None else self.impact_t_s
+
 
 @dataclass(frozen=True, slots=True)
 class ClearanceEstimate:

@@ -20,7 +20,7 @@ import numpy as np
 
 from flapnav.config import ConfigError, check_keys, check_positive, check_table, check_value
 from flapnav.flight.calibration import WingHalvesDoc, halves, read_doc
-from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
+from flapnav.flight.wingbeat import PAIRS, HalfStroke, Wing, WingbeatStats
 from flapnav.logs import write_json_atomic
 
 FORMAT = "flapnav.flight_model/1"
@@ -35,7 +35,6 @@ FEATURES = (
     "bias_step_v",
 )
 RATE_FEATURES = 6  # the first six are gyro rates
-PAIRS = tuple((wing, half) for wing in Wing for half in HalfStroke)
 FREE_RISE = 1.5  # wingbeats with any |ρ| above this are left out of the fit
 
 

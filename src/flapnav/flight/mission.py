@@ -98,10 +98,7 @@ class Mission:
         self._start_ground_z = 0.0
         self._t_bottom: float | None = None  # when the REFERENCE descent reached its bottom
         self._hold_xy = np.array(plan.route_m[0], dtype=float)
-        self._route = np.array(plan.route_m, dtype=float)
-        lengths = np.linalg.norm(np.diff(self._route, axis=0), axis=1)
-        self._cumulative = np.concatenate(([0.0], np.cumsum(lengths)))
-        self.progress_m = 0.0
+        self._set_route(np.array(plan.route_m, dtype=float))
         self.reached_goal = False
         self._t_goal = 0.0
         self.terrain = TerrainFollower(plan.terrain, plan.chord_m)
@@ -123,7 +120,7 @@ class Mission:
         if not self.plan.avoid_walls or self.phase not in (Phase.ROUTE, Phase.HOVER):
             return None
         _, travel = self._point(self.progress_m)
-        since = event.t_s if event.impact_t_s is None else event.impact_t_s - IMPACT_MARGIN_S
+        since = event.onset_t_s - (0.0 if event.impact_t_s is None else IMPACT_MARGIN_S)
         path = [p for t, p in self._track if t >= since] or [self._position]
         obstacle = self.avoider.on_collision(event, np.array(path), travel, self.progress_m)
         if self.plan.replan and self.phase == Phase.ROUTE:

@@ -266,8 +266,7 @@ class Perception:
         ready, waiting = [], []
         span = self._span_wingbeats
         for event, period in self._pending:
-            impact = event.t_s if event.impact_t_s is None else event.impact_t_s
-            (ready if t_s >= impact + span * period else waiting).append((event, period))
+            (ready if t_s >= event.onset_t_s + span * period else waiting).append((event, period))
         self._pending = waiting
         released: list[Event] = []
         for event, period in ready:
@@ -282,9 +281,8 @@ class Perception:
     def _judged(self, event: CollisionEvent, period_s: float) -> CollisionEvent | None:
         """The event with its ``direction_features`` and, with a ``direction_model``, the
         direction it finds most probable (None: it finds no wall)."""
-        impact = event.t_s if event.impact_t_s is None else event.impact_t_s
         values = direction_features(
-            impact,
+            event.onset_t_s,
             period_s,
             event.direction.sweep,
             self._rise_history,

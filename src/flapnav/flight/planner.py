@@ -117,9 +117,6 @@ def plan_route(
     """Waypoints (K × 2, start first, goal last) of the cheapest path around the ``felt_m``
     points (x, y; module docstring), the clearance narrowed down to ``min_clear_m`` where
     nothing wider leads there; None when no path does."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
-
     start, goal = np.asarray(start_m, dtype=float), np.asarray(goal_m, dtype=float)
     if len(felt_m) == 0:
         return np.array([start, goal])
@@ -136,40 +133,66 @@ def plan_route(
         i, j = np.clip(np.round((xy - low) / params.cell_m).astype(int), 0, np.array(shape) - 1)
         return int(i * shape[1] + j)
 
+    neighbours = _neighbour_pairs(shape, params.cell_m)
+    target, origin = cell(goal), cell(start)
     clear = params.clear_m
     while clear >= params.min_clear_m - 1e-9:
-        free = distance >= clear
-        cost = 1.0 + params.prefer_cost * np.clip(
-            1.0 - (distance - clear) / params.prefer_m, 0.0, 1.0
-        )
-        rows, cols, weights = [], [], []
-        index = np.arange(free.size).reshape(shape)
-        for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
-            j0, j1 = max(0, -dj), shape[1] - max(0, dj)
-            a = index[0 : shape[0] - di, j0:j1].ravel()
-            b = index[di:, j0 + dj : j1 + dj].ravel()
-            ok = free[a] & free[b]
-            step = math.hypot(di, dj) * params.cell_m
-            rows.append(a[ok])
-            cols.append(b[ok])
-            weights.append(step * 0.5 * (cost[a[ok]] + cost[b[ok]]))
-        n = free.size
-        r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
-        graph = coo_matrix((w, (r, c)), shape=(n, n)).tocsr()
-        target = cell(goal)
-        sources = np.flatnonzero(free)
-        if free[target] and sources.size:
-            near = cell(start)
-            if not free[near]:  # the robot is nearer a wall than the clearance: leave it
-                near = int(sources[np.argmin(np.linalg.norm(centres[sources] - start, axis=1))])
-            dist, previous = dijkstra(
-                graph, directed=False, indices=target, return_predecessors=True
-            )
-            if np.isfinite(dist[near]):
-                path = [near]
-                while path[-1] != target:
-                    path.append(int(previous[path[-1]]))
-                points = np.array([start, *centres[path[1:-1]], goal])
-                return _simplify(points, params.simplify_m)
+        path = _cheapest_path(distance, clear, neighbours, origin, target, centres, start, params)
+        if path is not None:
+            points = np.array([start, *centres[path[1:-1]], goal])
+            return _simplify(points, params.simplify_m)
         clear -= params.cell_m
     return None
+
+
+def _neighbour_pairs(shape: tuple[int, int], cell_m: float) -> list[tuple]:
+    """The grid's 8-connected edges, each once: (cells a, cells b, length m) per direction."""
+    index = np.arange(shape[0] * shape[1]).reshape(shape)
+    pairs = []
+    for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        j0, j1 = max(0, -dj), shape[1] - max(0, dj)
+        a = index[0 : shape[0] - di, j0:j1].ravel()
+        b = index[di:, j0 + dj : j1 + dj].ravel()
+        pairs.append((a, b, math.hypot(di, dj) * cell_m))
+    return pairs
+
+
+def _cheapest_path(
+    distance: np.ndarray,
+    clear_m: float,
+    neighbours: list[tuple],
+    origin: int,
+    target: int,
+    centres: np.ndarray,
+    start: np.ndarray,
+    params: PlannerParams,
+) -> list[int] | None:
+    """The cells of the cheapest path from ``origin`` (or, nearer a wall than ``clear_m``,
+    the free cell nearest ``start``) to ``target`` through cells ``clear_m`` from every felt
+    wall; None when there is none."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    free = distance >= clear_m
+    sources = np.flatnonzero(free)
+    if not free[target] or not sources.size:
+        return None
+    cost = 1.0 + params.prefer_cost * np.clip(1.0 - (distance - clear_m) / params.prefer_m, 0, 1)
+    rows, cols, weights = [], [], []
+    for a, b, length in neighbours:
+        ok = free[a] & free[b]
+        rows.append(a[ok])
+        cols.append(b[ok])
+        weights.append(length * 0.5 * (cost[a[ok]] + cost[b[ok]]))
+    n = free.size
+    r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+    graph = coo_matrix((w, (r, c)), shape=(n, n)).tocsr()
+    if not free[origin]:  # the robot is nearer a wall than the clearance: leave it
+        origin = int(sources[np.argmin(np.linalg.norm(centres[sources] - start, axis=1))])
+    dist, previous = dijkstra(graph, directed=False, indices=target, return_predecessors=True)
+    if not np.isfinite(dist[origin]):
+        return None
+    path = [origin]
+    while path[-1] != target:
+        path.append(int(previous[path[-1]]))
+    return path

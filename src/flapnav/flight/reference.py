@@ -10,6 +10,7 @@ measured. The reasons are in docs/model.md (Perception).
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import replace
 
 import numpy as np
@@ -131,23 +132,21 @@ def pad_marks(
         return marks
     rest = np.median(mocap_m[resting], axis=0)
     start = int(resting[-1]) + 1
-    history: list[tuple[float, float]] = []
-    mark = 0.0
-    k_next = np.searchsorted(arrived, start)
-    for k in range(start, len(t_s)):
-        if k_next < arrived.size and arrived[k_next] == k:
-            x, y, z = mocap_m[k]
-            if np.hypot(x - rest[0], y - rest[1]) > params.pad_radius_m:
-                break  # left the pad: sensing from here on
-            history.append((float(t_s[k]), float(z)))
-            while history[0][0] < t_s[k] - params.pad_steady_s:
-                history.pop(0)
-            heights = [h for _, h in history]
-            steady = history[-1][0] - history[0][0] >= 0.9 * params.pad_steady_s and (
-                max(heights) - min(heights) <= params.pad_steady_m
-            )
-            risen = z - rest[2] > params.pad_steady_m
-            mark = (z - rest[2] + rest_stroke_plane_m) / chord_m if steady and risen else 0.0
-            k_next += 1
-        marks[k] = mark
+    history: deque[tuple[float, float]] = deque()
+    following = arrived[arrived >= start]
+    marks[start : following[0] if following.size else len(t_s)] = 0.0  # the drive starting
+    for i, k in enumerate(following):
+        x, y, z = mocap_m[k]
+        if np.hypot(x - rest[0], y - rest[1]) > params.pad_radius_m:
+            break  # left the pad: sensing from here on
+        history.append((float(t_s[k]), float(z)))
+        while history[0][0] < t_s[k] - params.pad_steady_s:
+            history.popleft()
+        heights = [h for _, h in history]
+        steady = history[-1][0] - history[0][0] >= 0.9 * params.pad_steady_s and (
+            max(heights) - min(heights) <= params.pad_steady_m
+        )
+        risen = z - rest[2] > params.pad_steady_m
+        mark = (z - rest[2] + rest_stroke_plane_m) / chord_m if steady and risen else 0.0
+        marks[k : following[i + 1] if i + 1 < following.size else len(t_s)] = mark
     return marks

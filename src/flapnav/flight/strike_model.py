@@ -20,11 +20,10 @@ import numpy as np
 
 from flapnav.config import ConfigError, read_json
 from flapnav.flight.events import Direction
-from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
+from flapnav.flight.wingbeat import PAIRS, HalfStroke, Wing, WingbeatStats
 from flapnav.logs import write_json_atomic
 
 FORMAT = "flapnav.strike_model/1"
-PAIRS = tuple((wing, half) for wing in Wing for half in HalfStroke)
 FEATURES = tuple(
     f"{kind}_{wing.value}_{half.value}"
     for wing, half in PAIRS

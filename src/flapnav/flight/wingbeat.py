@@ -38,6 +38,9 @@ class HalfStroke(enum.Enum):
     BACKWARD = "backward"
 
 
+PAIRS = tuple((wing, half) for wing in Wing for half in HalfStroke)  # per wing, per half-stroke
+
+
 @dataclass(frozen=True, slots=True)
 class HalfStrokeStats:
     """One half-stroke of one wing: filtered current mean and peak, A; its duration, s."""
