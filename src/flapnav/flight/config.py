@@ -56,7 +56,9 @@ class AttitudeGains:
     k_linear_n_m_s: Vec3 = (2.2e-4, 1.3e-4, 0.3e-4)
     h_bound_n_m: Vec3 = (6e-4, 6e-4, 4e-4)
     epsilon_n_m_s: Vec3 = (0.1, 0.1, 0.1)
-    gamma: Vec3 = (1e-3, 1e-3, 5e-4)  # trim adaptation rates
+    # trim adaptation rates, N·m/(rad/s)/s: the trims are learnt in about k_linear/gamma
+    # (0.07-0.09 s in roll and pitch) after the take-off; faster in pitch is a limit cycle
+    gamma: Vec3 = (3e-3, 1.5e-3, 1e-3)
     trim_bound_n_m: Vec3 = (0.7e-3, 0.6e-3, 0.4e-3)  # flappy's ±0.7/±0.25/±0.1 N·mm, widened
     max_tilt_rad: float = 0.35
 
@@ -65,8 +67,9 @@ class AttitudeGains:
 class PositionGains:
     """Outer loop: desired acceleration from position and velocity error (and its integral)."""
 
-    k_position_per_s2: Vec3 = (4.0, 4.0, 0.0)
-    k_velocity_per_s: Vec3 = (3.5, 3.5, 0.0)
+    # 3 rad/s, damping 0.92: a third of the attitude loop's 8 rad/s
+    k_position_per_s2: Vec3 = (9.0, 9.0, 0.0)
+    k_velocity_per_s: Vec3 = (5.5, 5.5, 0.0)
     max_accel_m_s2: float = 2.0
     # integral of the horizontal position error where the mission settles on a point (the
     # goal): a steady offset (a heading error the yaw input cannot take out, out of ground
