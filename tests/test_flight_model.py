@@ -54,3 +54,18 @@ def test_torque_maps(kinematics, axis, per_unit, expected):
     assert measured == pytest.approx(expected, rel=0.2)
     others = np.delete(torque - base, axis)
     assert np.abs(others).max() < 0.1 * abs(measured * per_unit)  # the maps are decoupled
+
+
+@pytest.mark.parametrize("voltage", [9.0, 12.0])
+def test_stroke_amplitude_map(voltage):
+    """The stroke amplitude the wall mapping takes from the drive (navigation.py)."""
+    summary = run_stand(StandConfig(voltage, None, 20), rng=np.random.default_rng(0)).summary
+    for side in ("left", "right"):
+        measured = summary[f"stroke_amplitude_{side}_rad"] / voltage
+        assert measured == pytest.approx(MODEL.stroke_amplitude_rad_per_v, rel=0.05)
+
+
+def test_wing_geometry_is_the_robots():
+    params = RobotParams()
+    assert MODEL.wing_length_m == pytest.approx(params.wing.length_m)
+    assert MODEL.shoulder_half_width_m == pytest.approx(params.joints.shoulder_half_width_m)

@@ -8,14 +8,16 @@ import pytest
 
 from flapnav.experiments.mapping import merge_maps, obstacle_contours
 from flapnav.experiments.scoring import obstacle_errors_m, terrain_errors_m
+from flapnav.flight.config import ModelParams
 from flapnav.flight.events import ClearanceEstimate, ClearanceState, CollisionEvent, Direction
 from flapnav.flight.mission import Mission, MissionPlan, Phase
 from flapnav.flight.navigation import (
-    STRIKE_REACH_M,
     TerrainFollower,
     TerrainParams,
     WallAvoider,
+    contact_reach_m,
 )
+from flapnav.flight.waveform import WingKinematics
 from flapnav.flight.wingbeat import HalfStroke
 from flapnav.world import parse_world
 
@@ -84,7 +86,8 @@ def test_head_on_strike_retreats_and_shifts_then_rejoins_past_the_wall():
     obstacle = avoider.on_collision(
         strike(Direction.FRONT), np.array([-0.08, 0.0, 0.05]), travel, 0.27
     )
-    assert obstacle.x_m == pytest.approx(-0.08 + 0.065) and obstacle.direction is Direction.FRONT
+    assert obstacle.x_m == pytest.approx(-0.08 + contact_reach_m(Direction.FRONT)[0])
+    assert obstacle.direction is Direction.FRONT
     assert avoider.retreating(5.5) and not avoider.retreating(6.1)
     np.testing.assert_allclose(avoider.retreat_target(), [-0.12, 0.0])
     assert avoider.offset_m == pytest.approx(0.08)  # shifted to one side
@@ -150,8 +153,50 @@ def test_a_strike_is_placed_at_the_closest_approach_since_its_first_hit():
     path = np.array([[-0.09, 0, 0.05], [-0.075, 0.01, 0.05], [-0.085, 0, 0.05], [-0.1, 0, 0.05]])
     obstacle = avoider.on_collision(strike(Direction.FRONT, balance=0.3), path, travel, 0.27)
     assert obstacle.direction is Direction.FRONT  # perception's direction, as it was sensed
-    assert obstacle.x_m == pytest.approx(-0.075 + STRIKE_REACH_M[Direction.FRONT][0])
+    assert obstacle.x_m == pytest.approx(-0.075 + contact_reach_m(Direction.FRONT)[0])
     assert obstacle.y_m == pytest.approx(0.01)
+
+
+def test_the_contact_point_is_the_struck_spar_tip():
+    """One wing: its tip at half its stroke amplitude in the struck sweep; both: between
+    the tips at the sweep's end (shoulder 13.95 mm, wing 70 mm, 0.1025 rad/V)."""
+    kinematics = WingKinematics(11.0, differential_v=0.5)
+    length, shoulder = 0.070, 13.95e-3
+    half_left = 0.5 * 0.1025 * 11.5  # left wing: V_s + δV = 11.5 V, 67.5° amplitude
+    x, y = contact_reach_m(Direction.FRONT_LEFT, kinematics)
+    assert (x, y) == pytest.approx(
+        (length * math.sin(half_left), shoulder + length * math.cos(half_left)), abs=1e-9
+    )
+    assert math.hypot(x, y - shoulder) == pytest.approx(length)  # on the tip's arc
+    half_right = 0.5 * 0.1025 * 10.5
+    x, y = contact_reach_m(Direction.BACK_RIGHT, kinematics)
+    assert (x, y) == pytest.approx(
+        (-length * math.sin(half_right), -shoulder - length * math.cos(half_right)), abs=1e-9
+    )
+    assert contact_reach_m(Direction.FRONT, kinematics) == pytest.approx(
+        (length * math.sin(0.1025 * 11.0), 0.0)
+    )
+    # no command given: the hover drive of the nominal thrust map (10.9 V)
+    hover = WingKinematics(ModelParams().hover_drive_v)
+    assert contact_reach_m(Direction.BACK) == pytest.approx(contact_reach_m(Direction.BACK, hover))
+
+
+@pytest.mark.parametrize("stroke_deg", [0.0, 20.0, 40.0, 60.0])
+def test_a_pillar_met_anywhere_on_the_tip_arc_maps_within_its_bound(stroke_deg):
+    """A pillar's edge touched by the left tip at any stroke angle of the forward sweep (0:
+    beside the robot, 60°: near the sweep's end at 11 V) is mapped within 2·L·sin(A/4) of it
+    (2.3 cm at 11 V's 64.6°), wherever the robot stands."""
+    kinematics = WingKinematics(11.0)
+    length, shoulder, amplitude = 0.070, 13.95e-3, 0.1025 * 11.0
+    body = np.array([0.31, -0.12, 0.05])
+    stroke = math.radians(stroke_deg)
+    edge = body[:2] + np.array([length * math.sin(stroke), shoulder + length * math.cos(stroke)])
+    reach = contact_reach_m(Direction.FRONT_LEFT, kinematics)
+    obstacle = WallAvoider().on_collision(
+        strike(Direction.FRONT_LEFT), body, np.array([1.0, 0.0]), 0.27, reach
+    )
+    miss = math.hypot(obstacle.x_m - edge[0], obstacle.y_m - edge[1])
+    assert miss <= 2.0 * length * math.sin(amplitude / 4.0) + 1e-9
 
 
 def test_an_offset_taken_near_the_goal_is_given_back_at_the_goal():

@@ -30,6 +30,21 @@ class ModelParams:
     # the wing drive from which the stroke meets its stops and more drive lifts no more
     # (the simulated stand: 13.5 V at 2 c̄ over the ground, 15 V at 3.3 c̄; `flapnav stand`)
     stroke_stop_v: float = 14.0
+    # wing geometry: the leading-edge spar from the shoulder (the stroke hinge, beside the
+    # body axis) to the tip, in the stroke plane (flappy URDF: 70 mm wing, 13.95 mm shoulder)
+    wing_length_m: float = 0.070
+    shoulder_half_width_m: float = 13.95e-3
+    # stroke amplitude (half of peak to peak) per volt of a wing's drive amplitude: the
+    # resonant stroke is close to proportional (`flapnav stand --far --voltage 8..13`:
+    # 47-75°, 5.8-5.9 °/V)
+    stroke_amplitude_rad_per_v: float = 0.1025
+
+    @property
+    def hover_drive_v(self) -> float:
+        """The drive amplitude whose thrust carries the weight (the thrust map), V."""
+        return (
+            self.thrust_offset_v + self.mass_kg * self.gravity_m_s2 / self.thrust_per_volt_n_per_v
+        )
 
 
 @dataclass(frozen=True)

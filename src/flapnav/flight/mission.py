@@ -116,13 +116,18 @@ class Mission:
             stroke_plane_z = self._position[2] + self.plan.stroke_plane_offset_m
             self.terrain.on_wingbeat(estimate, stroke_plane_z, self._position[:2])
 
-    def on_collision(self, event: CollisionEvent) -> Obstacle | None:
+    def on_collision(
+        self, event: CollisionEvent, reach_m: tuple[float, float] | None = None
+    ) -> Obstacle | None:
+        """``reach_m``: where the struck spar met the obstacle (WallAvoider.on_collision)."""
         if not self.plan.avoid_walls or self.phase not in (Phase.ROUTE, Phase.HOVER):
             return None
         _, travel = self._point(self.progress_m)
         since = event.onset_t_s - (0.0 if event.impact_t_s is None else IMPACT_MARGIN_S)
         path = [p for t, p in self._track if t >= since] or [self._position]
-        obstacle = self.avoider.on_collision(event, np.array(path), travel, self.progress_m)
+        obstacle = self.avoider.on_collision(
+            event, np.array(path), travel, self.progress_m, reach_m
+        )
         if self.plan.replan and self.phase == Phase.ROUTE:
             self.felt_m.append((obstacle.x_m, obstacle.y_m))
             self._plan_from(self._position[:2])

@@ -15,25 +15,55 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flapnav.flight.config import ModelParams
 from flapnav.flight.events import ClearanceEstimate, ClearanceState, CollisionEvent, Direction
+from flapnav.flight.waveform import WingKinematics
+from flapnav.flight.wingbeat import HalfStroke, Wing
 
-# Where a strike most likely was, from the body origin (body frame, m): the struck wing's
-# reach in the sensed sweep (a wing of 70 mm from a 14 mm shoulder stopped near 60° of its
-# stroke), and the midpoint of both tips for strikes of both wings.
-STRIKE_REACH_M: dict[Direction, tuple[float, float]] = {
-    Direction.FRONT: (0.065, 0.0),
-    Direction.BACK: (-0.065, 0.0),
-    Direction.FRONT_LEFT: (0.060, 0.050),
-    Direction.BACK_LEFT: (-0.060, 0.050),
-    Direction.FRONT_RIGHT: (0.060, -0.050),
-    Direction.BACK_RIGHT: (-0.060, -0.050),
+# Which way a strike's obstacle lies from the body (body x-y, before normalising): by the
+# struck wing(s) and sweep; it orders the retreat and the route's shift.
+STRIKE_BEARING: dict[Direction, tuple[float, float]] = {
+    Direction.FRONT: (1.0, 0.0),
+    Direction.BACK: (-1.0, 0.0),
+    Direction.FRONT_LEFT: (0.06, 0.05),
+    Direction.BACK_LEFT: (-0.06, 0.05),
+    Direction.FRONT_RIGHT: (0.06, -0.05),
+    Direction.BACK_RIGHT: (-0.06, -0.05),
 }
 
 
 def direction_vector(direction: Direction) -> np.ndarray:
     """Unit vector (body x-y) toward the sensed obstacle."""
-    reach = np.array(STRIKE_REACH_M[direction])
-    return reach / np.linalg.norm(reach)
+    bearing = np.array(STRIKE_BEARING[direction])
+    return bearing / np.linalg.norm(bearing)
+
+
+def contact_reach_m(
+    direction: Direction,
+    kinematics: WingKinematics | None = None,
+    model: ModelParams | None = None,
+) -> tuple[float, float]:
+    """Where the struck spar met the obstacle, from the body origin (body x-y, m).
+
+    A wing's tip sweeps an arc about its shoulder, out to the stroke amplitude of its drive
+    (``kinematics``, the flight software's own command; None: the hover drive). A one-wing
+    strike met its obstacle somewhere on that arc in the struck sweep, between mid-stroke
+    (a wall beside the robot) and the sweep's end (a wall ahead): the point is the tip at
+    half the amplitude, within L·(1 − cos(A/2)) of the plane of any wall met on that arc
+    and 2·L·sin(A/4) of any edge (1.1 and 2.2 cm at 65°). Both wings struck: a wall ahead
+    or behind, met by both tips at the sweep's end: the point between them."""
+    model = model or ModelParams()
+    sweep = 1.0 if direction.sweep is HalfStroke.FORWARD else -1.0
+    length, shoulder = model.wing_length_m, model.shoulder_half_width_m
+    amplitude_v = model.hover_drive_v if kinematics is None else kinematics.amplitude_v
+    if len(direction.wings) == 2:
+        stroke = model.stroke_amplitude_rad_per_v * amplitude_v
+        return (sweep * length * math.sin(stroke), 0.0)
+    side = 1.0 if Wing.LEFT in direction.wings else -1.0
+    if kinematics is not None:
+        amplitude_v += side * kinematics.differential_v  # left: V_s + δV (waveform.py)
+    stroke = 0.5 * model.stroke_amplitude_rad_per_v * max(amplitude_v, 0.0)
+    return (sweep * length * math.sin(stroke), side * (shoulder + length * math.cos(stroke)))
 
 
 @dataclass(frozen=True)
@@ -264,19 +294,22 @@ class WallAvoider:
         path_m: np.ndarray,
         travel: np.ndarray,
         progress_m: float,
+        reach_m: tuple[float, float] | None = None,
     ) -> Obstacle:
         """Record the strike and start the avoidance manoeuvre.
 
         ``path_m``: the believed positions (N × 3, or one position) since the strike's first
-        counted wingbeat; the strike is placed at the one farthest in the event's direction
-        (perception's decision), the closest approach. The route shifts away from a
-        one-wing strike; a head-on one keeps the way it shifts, turning at the largest
-        offset; turning an ongoing shift back takes two one-wing strikes in a row."""
+        counted wingbeat; ``reach_m``: where the struck spar met the obstacle from the body
+        (:func:`contact_reach_m`; None: at the hover drive). The strike is placed at that
+        reach from the path's position farthest toward it, the closest approach. The route
+        shifts away from a one-wing strike; a head-on one keeps the way it shifts, turning
+        at the largest offset; turning an ongoing shift back takes two one-wing strikes in
+        a row."""
         direction = event.direction
         toward = direction_vector(direction)
+        reach = np.array(contact_reach_m(direction) if reach_m is None else reach_m)
         path = np.atleast_2d(np.asarray(path_m, dtype=float))
-        position_m = path[int(np.argmax(path[:, :2] @ toward))]
-        reach = STRIKE_REACH_M[direction]
+        position_m = path[int(np.argmax(path[:, :2] @ (reach / np.linalg.norm(reach))))]
         obstacle = Obstacle(
             event.t_s,
             float(position_m[0] + reach[0]),

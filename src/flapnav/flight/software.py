@@ -17,7 +17,7 @@ from flapnav.flight.estimator import Estimator
 from flapnav.flight.events import CollisionEvent, Event, GroundEvent, GustEvent
 from flapnav.flight.filters import wingbeat_rejection
 from flapnav.flight.mission import Mission, Phase
-from flapnav.flight.navigation import Obstacle
+from flapnav.flight.navigation import Obstacle, contact_reach_m
 from flapnav.flight.perception import Perception
 from flapnav.flight.waveform import WingKinematics, wing_voltages
 from flapnav.frames import MotorCommand, SensorFrame
@@ -156,7 +156,9 @@ class FlightSoftware:
                 self.row[_COL["event_collision"]] = 1.0 + list(type(event.direction)).index(
                     event.direction
                 )
-                obstacle = self.mission.on_collision(event)
+                # where the struck spar was, from the stroke it is commanded now
+                reach = contact_reach_m(event.direction, self.kinematics, self.params.model)
+                obstacle = self.mission.on_collision(event, reach)
                 if obstacle is not None:
                     self.obstacles.append(obstacle)
             elif isinstance(event, GroundEvent):
