@@ -23,6 +23,8 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import numpy as np
+
 from flapnav.params_check import check_params
 
 Vec3 = tuple[float, float, float]
@@ -407,6 +409,13 @@ class ContactParams:
 
     wing_time_constant_s: float = 1e-3
     wing_damping_ratio: float = 1.0
+    # The spar's tip yields along the span when pressed end-on (it bows): a light tip
+    # segment on a sprung slide. Mass, kg: the outer spar, taken out of the leading-edge
+    # link so the stroke's inertia is unchanged; stiffness, N/m: a 1 mm carbon spar's tip in
+    # bending, 3EI/L³ (E 135 GPa, L 70 mm); travel, m: how far it bows before it buckles.
+    spar_tip_mass_kg: float = 2e-5
+    spar_yield_stiffness_n_per_m: float = 60.0
+    spar_yield_m: float = 0.015
     wing_friction: float = 0.2
     body_time_constant_s: float = 2e-3
     body_damping_ratio: float = 1.0
@@ -443,6 +452,32 @@ class SimParams:
     @property
     def steps_per_tick(self) -> int:
         return round(1.0 / (self.physics_dt_s * self.onboard_rate_hz))
+
+
+def _about_origin(props: MassProperties) -> np.ndarray:
+    """The inertia matrix of a link about its frame's origin (parallel axes)."""
+    ixx, iyy, izz, ixy, ixz, iyz = props.inertia_kg_m2
+    inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    c = np.asarray(props.com_m)
+    return inertia + props.mass_kg * (c @ c * np.eye(3) - np.outer(c, c))
+
+
+def without(link: MassProperties, part: MassProperties) -> MassProperties:
+    """What is left of ``link`` once ``part`` (same frame) is taken out of it."""
+    mass = link.mass_kg - part.mass_kg
+    c = (link.mass_kg * np.asarray(link.com_m) - part.mass_kg * np.asarray(part.com_m)) / mass
+    left = _about_origin(link) - _about_origin(part) - mass * (c @ c * np.eye(3) - np.outer(c, c))
+    if mass <= 0.0 or np.linalg.eigvalsh(left).min() <= 0.0:
+        raise ValueError("the part is not inside the link: no mass or inertia left")
+    inertia = (left[0, 0], left[1, 1], left[2, 2], left[0, 1], left[0, 2], left[1, 2])
+    return MassProperties(mass, tuple(float(v) for v in c), tuple(float(v) for v in inertia))
+
+
+def spar_tip(params: RobotParams) -> MassProperties:
+    """The spar's tip segment (left wing's frame): a thin rod along the span."""
+    m, length, r = params.contact.spar_tip_mass_kg, params.wing.length_m, params.wing.spar_radius_m
+    across = m * length * length / 12.0
+    return MassProperties(m, (0.0, 0.5 * length, 0.0), (across, 0.5 * m * r * r, across, 0, 0, 0))
 
 
 @dataclass(frozen=True)

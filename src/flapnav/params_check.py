@@ -49,6 +49,25 @@ def check_params(params: RobotParams, file: str = "parameters") -> RobotParams:
             f"{sim.physics_dt_s:g} s is too long for the contacts' {stiffest_s:g} s time "
             f"constant (MuJoCo needs at least {MIN_STEPS_PER_CONSTRAINT:g} steps per constant)",
         )
+    contact = params.contact
+    if contact.spar_tip_mass_kg <= 0.0 or contact.spar_yield_stiffness_n_per_m <= 0.0:
+        raise ConfigError(
+            file, "contact.spar_tip_mass_kg", "the spar tip needs a positive mass and stiffness"
+        )
+    tip_s = math.sqrt(contact.spar_tip_mass_kg / contact.spar_yield_stiffness_n_per_m)
+    if tip_s < MIN_STEPS_PER_CONSTRAINT * sim.physics_dt_s:
+        raise ConfigError(
+            file,
+            "contact.spar_yield_stiffness_n_per_m",
+            f"the spar tip's {tip_s:g} s time constant (sqrt(mass/stiffness)) is shorter than "
+            f"{MIN_STEPS_PER_CONSTRAINT:g} physics steps",
+        )
+    from flapnav.params import spar_tip, without  # params imports this module
+
+    try:
+        without(params.body.leading_edge, spar_tip(params))
+    except ValueError as error:
+        raise ConfigError(file, "contact.spar_tip_mass_kg", str(error)) from None
     if sim.flap_frequency_hz * 4.0 > sim.onboard_rate_hz:
         raise ConfigError(
             file,

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from flapnav.params import MassProperties, RobotParams
+from flapnav.params import MassProperties, RobotParams, spar_tip, without
 from flapnav.world import World, surface_height_below
 
 WORLD_GROUP = 0
@@ -261,7 +261,8 @@ def _wing(torso: ET.Element, params: RobotParams, side: str) -> None:
         name=f"stroke_{side}",
         pos=_fmt((0.0, sign * joints.shoulder_half_width_m, joints.stroke_plane_height_m)),
     )
-    _inertial(stroke, _mirror(params.body.leading_edge, side))
+    tip = spar_tip(params)
+    _inertial(stroke, _mirror(without(params.body.leading_edge, tip), side))
     eta, n = motor.gearbox_efficiency, motor.gear_ratio
     ET.SubElement(
         stroke,
@@ -276,6 +277,30 @@ def _wing(torso: ET.Element, params: RobotParams, side: str) -> None:
         range=_fmt((-joints.stroke_limit_rad, joints.stroke_limit_rad)),
         **{"class": "limit"},
     )
+    contact = params.contact
+    spar = ET.SubElement(stroke, "body", name=f"spar_{side}")
+    _inertial(spar, _mirror(tip, side))
+    yield_damping = 2.0 * math.sqrt(contact.spar_yield_stiffness_n_per_m * tip.mass_kg)
+    ET.SubElement(
+        spar,
+        "joint",
+        name=f"spar_{side}",
+        type="slide",
+        axis=_fmt((0.0, sign, 0.0)),
+        stiffness=f"{contact.spar_yield_stiffness_n_per_m:.10g}",
+        damping=f"{yield_damping:.10g}",
+        range=_fmt((-contact.spar_yield_m, 0.0)),
+        **{"class": "limit"},
+    )
+    ET.SubElement(
+        spar,
+        "geom",
+        name=f"wing_{side}",
+        type="capsule",
+        fromto=_fmt((0.0, 0.0, 0.0, 0.0, sign * wing.length_m, 0.0)),
+        size=_fmt((wing.spar_radius_m,)),
+        **{"class": "wing"},
+    )
     plate = ET.SubElement(stroke, "body", name=f"wing_{side}")
     _inertial(plate, _mirror(params.body.wing, side))
     ET.SubElement(
@@ -289,15 +314,6 @@ def _wing(torso: ET.Element, params: RobotParams, side: str) -> None:
             (pitch_mid_rad - joints.pitch_limit_rad, pitch_mid_rad + joints.pitch_limit_rad)
         ),
         **{"class": "limit"},
-    )
-    ET.SubElement(
-        plate,
-        "geom",
-        name=f"wing_{side}",
-        type="capsule",
-        fromto=_fmt((0.0, 0.0, 0.0, 0.0, sign * wing.length_m, 0.0)),
-        size=_fmt((wing.spar_radius_m,)),
-        **{"class": "wing"},
     )
     ET.SubElement(
         plate,
