@@ -120,3 +120,42 @@ def test_flight_options_check_the_map_points():
     for bad in (((0.1,),), ((0.1, float("nan")),), "map"):
         with pytest.raises(ConfigError, match="felt_m"):
             FlightOptions(felt_m=bad)
+
+
+def _hold(mission: Mission, t: float, x: float, seconds: float) -> float:
+    """The robot held at ``x`` on the route (0.03 m up) for ``seconds``."""
+    for _ in range(int(seconds / 0.002)):
+        mission.update(t, np.array([x, 0.0, 0.03]))
+        t += 0.002
+    return t
+
+
+@pytest.mark.parametrize("replan", [True, False])
+def test_a_robot_held_back_without_a_strike_avoids_what_holds_it(replan: bool):
+    stall_s = MissionPlan.__dataclass_fields__["avoid"].default_factory().stall_s
+    mission = Mission(_plan(replan=replan, ahead_reach_m=0.06))
+    t = _fly_to_route(mission)
+    lead_s = 0.5 * mission.plan.max_lead_m / mission.plan.cruise_speed_m_s  # carrot ahead
+    t = _hold(mission, t, 0.0, lead_s + stall_s - 0.1)
+    assert mission.blocked == []  # not yet: a gust or a slow start holds it as long
+    t = _hold(mission, t, 0.0, 0.2)
+    assert len(mission.blocked) == 1
+    blocked = mission.blocked[0]
+    assert (blocked.x_m, blocked.y_m) == pytest.approx((0.06, 0.0))  # the wing tips ahead
+    assert blocked.direction is Direction.FRONT
+    reference = mission.update(t, np.array([0.0, 0.0, 0.03]))
+    assert reference.position_m[0] < 0.0  # backing off
+    if replan:
+        assert mission.felt_m == [(blocked.x_m, blocked.y_m)] and mission.replans == 1
+    else:
+        assert mission.avoider.offset_m != 0.0
+
+
+def test_a_robot_that_advances_is_not_held_back():
+    mission = Mission(_plan(replan=True, ahead_reach_m=0.06))
+    t = _fly_to_route(mission)
+    x = 0.0
+    for _ in range(int(5.0 / 0.002)):  # 5 s at 4 cm/s, under the cruise speed
+        mission.update(t, np.array([x, 0.0, 0.03]))
+        t, x = t + 0.002, x + 0.04 * 0.002
+    assert mission.blocked == []

@@ -29,8 +29,10 @@ from flapnav.experiments.scoring import obstacle_errors_m, terrain_errors_m
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.config import FlightParams
 from flapnav.flight.direction import DirectionModel
+from flapnav.flight.events import Direction
 from flapnav.flight.inflight import FlightModel
 from flapnav.flight.mission import Mission, MissionPlan, Phase
+from flapnav.flight.navigation import contact_reach_m
 from flapnav.flight.perception import Perception
 from flapnav.flight.perception_params import (
     PERCEPTION_FILE,
@@ -149,6 +151,7 @@ def mission_plan(world: World, options: FlightOptions) -> MissionPlan:
         "chord_m": chord,
         "gear_reach_m": 0.5 * design.body.landing_ring_diameter_m
         + design.body.landing_ring_tube_radius_m,
+        "ahead_reach_m": contact_reach_m(Direction.FRONT)[0],
         "sense_ground": options.sense,
         "avoid_walls": options.sense,
     }
@@ -258,6 +261,7 @@ def fly(
             "version": flapnav.__version__,
             "collisions_true": plant.contacts.wing_episodes,
             "collisions_detected": len(software.obstacles),
+            "stalls": len(mission.blocked),  # held back with no collision event (on_blocked)
             "randomized": options.randomize,
             "sense": options.sense,
         }

@@ -59,6 +59,7 @@ class MissionPlan:
     stroke_plane_offset_m: float  # the robot's geometry: stroke plane above the body origin
     chord_m: float
     gear_reach_m: float = 0.0  # the robot's geometry: the landing ring's reach from the axis
+    ahead_reach_m: float = 0.0  # the robot's geometry: the wing tips' reach ahead at hover
     hover_s: float = 1.0  # hover after take-off (or ground search) before moving on
     final_hover_s: float = 0.0  # hover at the goal (hover missions: their duration)
     land: bool = True
@@ -105,6 +106,7 @@ class Mission:
         self.avoider = WallAvoider(replace(plan.avoid, shift_m=0.0) if plan.replan else plan.avoid)
         self.felt_m: list[tuple[float, float]] = list(plan.felt_m)
         self.replans = 0
+        self.blocked: list[Obstacle] = []  # where progress stalled (on_blocked)
         self._position = np.zeros(3)
         # the last 1.6 s of estimated positions (control ticks), for placing strikes
         self._track: collections.deque[tuple[float, np.ndarray]] = collections.deque(maxlen=800)
@@ -151,6 +153,7 @@ class Mission:
         lengths = np.linalg.norm(np.diff(self._route, axis=0), axis=1)
         self._cumulative = np.concatenate(([0.0], np.cumsum(lengths)))
         self.progress_m = 0.0
+        self._stall = None  # (since when, along-track there): reset by a new route
 
     # --- geometry -------------------------------------------------------------------------
     def _point(self, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -275,9 +278,14 @@ class Mission:
         total = self._cumulative[-1]
         # the carrot leads the robot by at most max_lead_m: a robot held back (by a wall, a
         # gust) is not dragged toward a reference running away from it
-        lead_limit = self.along_track_m(position_m[:2], self.progress_m) + plan.max_lead_m
+        along_m = self.along_track_m(position_m[:2], self.progress_m)
+        lead_limit = along_m + plan.max_lead_m
         self.progress_m = min(total, self.progress_m + plan.cruise_speed_m_s * dt, lead_limit)
         self.progress_m = max(self.progress_m, 0.0)
+        ahead = self.progress_m - along_m >= 0.5 * plan.max_lead_m  # the carrot waits ahead
+        if self._held_back(t_s, along_m, held=ahead and self.progress_m < total):
+            self._on_blocked(t_s)  # backs off, or plans a new route: the reference anew
+            return self._route_reference(t_s, 0.0, position_m)
         avoider.update_offset(dt, self.progress_m, self.progress_m >= total)
         point, direction = self._point(self.progress_m)
         left = np.array([-direction[1], direction[0]])
@@ -293,6 +301,29 @@ class Mission:
             self._hold_xy = goal.copy()
             self._enter(Phase.LAND if plan.land else Phase.DONE, t_s)
         return self._reference(point, z, velocity_xy=speed * direction, settle=on_goal)
+
+    def _held_back(self, t_s: float, along_m: float, held: bool) -> bool:
+        """Whether the robot has been held back (AvoidParams.stall_s): its reference
+        waiting ahead of it (``held``: at least half the lead limit) and its progress along
+        the route stalled."""
+        p = self.plan.avoid
+        if not held or self._stall is None or along_m - self._stall[1] > p.stall_progress_m:
+            self._stall = (t_s, along_m)
+            return False
+        if t_s - self._stall[0] < p.stall_s:
+            return False
+        self._stall = (t_s, along_m)
+        return True
+
+    def _on_blocked(self, t_s: float) -> None:
+        _, travel = self._point(self.progress_m)
+        obstacle = self.avoider.on_blocked(
+            t_s, self._position, travel, self.progress_m, self.plan.ahead_reach_m
+        )
+        self.blocked.append(obstacle)
+        if self.plan.replan:
+            self.felt_m.append((obstacle.x_m, obstacle.y_m))
+            self._plan_from(self._position[:2])
 
     @staticmethod
     def _reference(

@@ -263,6 +263,12 @@ class AvoidParams:
     pass_margin_m: float = 0.12  # past the strike point by this much: rejoin the route
     rejoin_speed_m_s: float = 0.03
     min_interval_s: float = 0.8  # strikes closer in time than this are one episode
+    # held back: along its route the robot gained less than stall_progress_m in stall_s
+    # while its reference waited half its lead or more ahead (at cruise speed it would have
+    # gone 15 cm, a third of that is not progress; a held robot rocks by ±1-2 cm):
+    # something it leans on holds it, felt or not
+    stall_s: float = 1.5
+    stall_progress_m: float = 0.05
 
 
 @dataclass
@@ -306,23 +312,42 @@ class WallAvoider:
         at the largest offset; turning an ongoing shift back takes two one-wing strikes in
         a row."""
         direction = event.direction
-        toward = direction_vector(direction)
         reach = np.array(contact_reach_m(direction) if reach_m is None else reach_m)
         path = np.atleast_2d(np.asarray(path_m, dtype=float))
         position_m = path[int(np.argmax(path[:, :2] @ (reach / np.linalg.norm(reach))))]
+        return self._avoid(event.t_s, position_m, reach, direction_vector(direction), direction,
+                           travel, progress_m)  # fmt: skip
+
+    def on_blocked(
+        self, t_s: float, position_m: np.ndarray, travel: np.ndarray, progress_m: float,
+        reach_m: float,
+    ) -> Obstacle:  # fmt: skip
+        """The robot cannot advance along ``travel`` (its progress stalled, the reference
+        held ahead of it): something it leans on lies within the wings' reach ahead
+        (``reach_m``). Recorded and avoided as a head-on strike there."""
+        travel = np.asarray(travel, dtype=float)
+        direction = max(Direction, key=lambda d: float(direction_vector(d) @ travel))
+        reach = reach_m * travel
+        return self._avoid(t_s, np.asarray(position_m, dtype=float), reach, travel, direction,
+                           travel, progress_m)  # fmt: skip
+
+    def _avoid(
+        self, t_s: float, position_m: np.ndarray, reach: np.ndarray, toward: np.ndarray,
+        direction: Direction, travel: np.ndarray, progress_m: float,
+    ) -> Obstacle:  # fmt: skip
         obstacle = Obstacle(
-            event.t_s,
+            t_s,
             float(position_m[0] + reach[0]),
             float(position_m[1] + reach[1]),
             float(position_m[2]),
             direction,
         )
         self.obstacles.append(obstacle)
-        if event.t_s - self._last_strike_s < self.params.min_interval_s:
+        if t_s - self._last_strike_s < self.params.min_interval_s:
             return obstacle
-        self._last_strike_s = event.t_s
+        self._last_strike_s = t_s
         self._retreat_target = position_m[:2] - self.params.retreat_m * toward
-        self._retreat_until_s = event.t_s + self.params.retreat_s
+        self._retreat_until_s = t_s + self.params.retreat_s
         left = np.array([-travel[1], travel[0]])
         lateral = float(toward @ left)  # > 0: the obstacle is to the left of travel
         limit = self.params.max_offset_m
