@@ -2,6 +2,7 @@
 plans again after each strike and starts from an earlier flight's map."""
 
 import itertools
+import json
 
 import numpy as np
 import pytest
@@ -159,3 +160,24 @@ def test_a_robot_that_advances_is_not_held_back():
         mission.update(t, np.array([x, 0.0, 0.03]))
         t, x = t + 0.002, x + 0.04 * 0.002
     assert mission.blocked == []
+
+
+@pytest.mark.slow
+def test_flights_in_one_world_start_from_the_map_of_the_ones_before(tmp_path):
+    """Two flights in a goal-only wall world of the dev split (randomised robots): the
+    second starts from the first's points, and the merged map is scored against the walls."""
+    from flapnav.benchmark.generate import generate_world
+    from flapnav.experiments.flight import fly_many
+
+    world = generate_world("wall", 1)
+    options = FlightOptions(seed=3, randomize=True, sense=True, figures=False)
+    results = fly_many(world, tmp_path / "run", 2, options)
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    merged = json.loads((tmp_path / "run" / "map.json").read_text())
+    first = json.loads((tmp_path / "run" / "flight-0" / "map.json").read_text())
+    assert [r.status.value for r in results] == metrics["statuses"]
+    assert metrics["flights"] == metrics["flown"] == 2 and len(metrics["flight_times_s"]) == 2
+    assert metrics["strikes"][0] == len(first["obstacles"]) > 0  # the wall was felt
+    assert len(merged["obstacles"]) == sum(metrics["strikes"])
+    assert metrics["obstacle_error_median_m"] < 0.05  # the felt points lie on the wall
+    assert (tmp_path / "run" / "merged_map.png").stat().st_size > 1000

@@ -370,7 +370,8 @@ def fly_many(
         maps.append(json.loads((results[-1].out_dir / "map.json").read_text()))
         if results[-1].status == Status.INTERRUPTED:
             break  # a stop request ends the whole command, not just this flight
-    write_json_atomic(out_dir / "map.json", merge_maps(maps))
+    merged = merge_maps(maps)
+    write_json_atomic(out_dir / "map.json", merged)
     world.write_copy(out_dir / "world.toml")
     write_perception(options.perception, out_dir / PERCEPTION_FILE)
     merged_map_figure(world, maps, out_dir / "merged_map.png")
@@ -384,6 +385,7 @@ def fly_many(
             "flight_times_s": [r.metrics.get("flight_time_s") for r in results],
             "route_times_s": [r.metrics.get("main_phase_s") for r in results],
             "strikes": [len(m["obstacles"]) for m in maps],
+            **map_metrics(merged, world),  # the merged map against the true geometry
             "world": world.name,
             "version": flapnav.__version__,
         },

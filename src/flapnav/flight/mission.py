@@ -274,6 +274,7 @@ class Mission:
         avoider = self.avoider
         z = self._z_reference(dt)
         if avoider.retreating(t_s) and avoider.retreat_target() is not None:
+            self._stall = None  # backing off is not being held: the watch starts after it
             return self._reference(avoider.retreat_target(), z)
         total = self._cumulative[-1]
         # the carrot leads the robot by at most max_lead_m: a robot held back (by a wall, a
