@@ -130,10 +130,15 @@ class Mission:
         obstacle = self.avoider.on_collision(
             event, np.array(path), travel, self.progress_m, reach_m
         )
-        if self.plan.replan and self.phase == Phase.ROUTE:
+        if self.phase == Phase.ROUTE:
+            self._replan_round(obstacle)
+        return obstacle
+
+    def _replan_round(self, obstacle: Obstacle) -> None:
+        """Given only the goal: remember the point felt and plan again from here round it."""
+        if self.plan.replan:
             self.felt_m.append((obstacle.x_m, obstacle.y_m))
             self._plan_from(self._position[:2])
-        return obstacle
 
     def _plan_from(self, xy: np.ndarray) -> None:
         """Plan the route from ``xy`` to the goal around every point felt (kept when no
@@ -322,9 +327,7 @@ class Mission:
             t_s, self._position, travel, self.progress_m, self.plan.ahead_reach_m
         )
         self.blocked.append(obstacle)
-        if self.plan.replan:
-            self.felt_m.append((obstacle.x_m, obstacle.y_m))
-            self._plan_from(self._position[:2])
+        self._replan_round(obstacle)
 
     @staticmethod
     def _reference(

@@ -315,26 +315,37 @@ class WallAvoider:
         reach = np.array(contact_reach_m(direction) if reach_m is None else reach_m)
         path = np.atleast_2d(np.asarray(path_m, dtype=float))
         position_m = path[int(np.argmax(path[:, :2] @ (reach / np.linalg.norm(reach))))]
-        return self._avoid(event.t_s, position_m, reach, direction_vector(direction), direction,
-                           travel, progress_m)  # fmt: skip
+        toward = direction_vector(direction)
+        return self._avoid(event.t_s, position_m, reach, toward, direction, travel, progress_m)
 
     def on_blocked(
-        self, t_s: float, position_m: np.ndarray, travel: np.ndarray, progress_m: float,
+        self,
+        t_s: float,
+        position_m: np.ndarray,
+        travel: np.ndarray,
+        progress_m: float,
         reach_m: float,
-    ) -> Obstacle:  # fmt: skip
+    ) -> Obstacle:
         """The robot cannot advance along ``travel`` (its progress stalled, the reference
         held ahead of it): something it leans on lies within the wings' reach ahead
         (``reach_m``). Recorded and avoided as a head-on strike there."""
         travel = np.asarray(travel, dtype=float)
         direction = max(Direction, key=lambda d: float(direction_vector(d) @ travel))
-        reach = reach_m * travel
-        return self._avoid(t_s, np.asarray(position_m, dtype=float), reach, travel, direction,
-                           travel, progress_m)  # fmt: skip
+        position_m = np.asarray(position_m, dtype=float)
+        return self._avoid(t_s, position_m, reach_m * travel, travel, direction, travel, progress_m)
 
     def _avoid(
-        self, t_s: float, position_m: np.ndarray, reach: np.ndarray, toward: np.ndarray,
-        direction: Direction, travel: np.ndarray, progress_m: float,
-    ) -> Obstacle:  # fmt: skip
+        self,
+        t_s: float,
+        position_m: np.ndarray,
+        reach: np.ndarray,
+        toward: np.ndarray,
+        direction: Direction,
+        travel: np.ndarray,
+        progress_m: float,
+    ) -> Obstacle:
+        """Record an obstacle ``reach`` from ``position_m`` and start the manoeuvre away
+        from ``toward`` (the side it lies on) unless it is part of the last episode."""
         obstacle = Obstacle(
             t_s,
             float(position_m[0] + reach[0]),
