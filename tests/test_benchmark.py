@@ -92,7 +92,7 @@ def test_splits_are_disjoint_and_the_paper_suite_flies_the_built_ins() -> None:
     entries = entries_for([WorldKind.GUST], 2, "test")
     assert [e.seed for e in entries] == [test.start, test.start + 1]
     paper = entries_for([], 1, "dev", suite="paper")
-    assert [e.world.name for e in paper] == ["terrain", "wall", "corridor"]
+    assert [e.world.name for e in paper] == ["terrain", "wall", "corridor", "corridor-goal"]
 
 
 def test_a_blocked_route_and_a_start_against_a_wall_are_not_flyable() -> None:

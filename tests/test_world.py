@@ -20,7 +20,7 @@ from flapnav.world import (
     surface_height_below,
 )
 
-BUILTINS = ["corridor", "gust", "hover", "stairs", "terrain", "wall"]
+BUILTINS = ["corridor", "corridor-goal", "gust", "hover", "stairs", "terrain", "wall"]
 SIN20 = math.sin(math.radians(20.0))
 COS20 = math.cos(math.radians(20.0))
 TAN20 = math.tan(math.radians(20.0))

@@ -59,7 +59,8 @@ SUMMARY_FILE = "summary.json"
 RUN_KIND = "benchmark"  # the output folder's marker (flapnav.rundir)
 SPLIT_SIZE = 1_000_000  # seeds per split: the most worlds of one kind a split holds
 PAPER_SUITE = "paper"
-PAPER_WORLDS = ("terrain", "wall", "corridor")  # the paper's three experiments (built-ins)
+# the paper's three experiments (built-ins), and its corridor given only the goal
+PAPER_WORLDS = ("terrain", "wall", "corridor", "corridor-goal")
 
 
 class Split(enum.StrEnum):
