@@ -365,7 +365,8 @@ def test_motion_capture_velocity_in_the_heading_frame() -> None:
 
 
 def _touched_perception(model=None) -> Perception:
-    """A perception fed the gyro of a touch at 1.0 s and motion capture of a robot at
+    """A perception fed the gyro of a touch at 1.0 s, the accelerometer of the wall's push
+    back (-3 m/s² along body x for 15 ms from 1.001 s) and motion capture of a robot at
     0.1 m/s ahead that is pushed back to -0.1 m/s from 1.01 s, holding a collision event
     whose first counted wingbeat ended at 1.03 s."""
     perception = Perception(direction_model=model)
@@ -374,6 +375,7 @@ def _touched_perception(model=None) -> Perception:
     x = 0.0
     for k in range(1400):
         perception.body.add(*_touch_gyro(k))
+        perception.force.add(k * 0.001, -3.0 if 1001 <= k < 1016 else 0.0, 0.0, 9.81)
         if k % 5 == 0:  # 200 Hz
             x += (0.1 if k < 1010 else -0.1) * 0.005
             perception.motion.add(k * 0.001, x, 0.0, 0.0)
@@ -392,6 +394,10 @@ def test_a_collision_goes_out_once_the_bodys_response_is_in_with_its_features() 
     assert values["yaw_rate_half_2"] == pytest.approx(2.0, abs=0.25)
     assert abs(values["yaw_rate_half_1"]) < 0.2
     assert values["roll_rate_3"] < -1.0  # the roll that followed, in the second wingbeat after
+    # the push, in the same half-wingbeat, and over the wingbeat that holds it
+    assert values["accel_x_half_2"] == pytest.approx(-3.0, abs=0.25)
+    assert abs(values["accel_x_half_1"]) < 0.2 and abs(values["accel_y_half_2"]) < 1e-9
+    assert values["accel_x_0"] == pytest.approx(-3.0 * 15 / 29.4, abs=0.2)
     assert values["velocity_x_m_s"] == pytest.approx(0.1, abs=0.01)
     assert values["velocity_change_x_m_s"] == pytest.approx(-0.2, abs=0.02)
     assert values["sweep_sign"] == 1.0

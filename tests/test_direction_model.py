@@ -39,7 +39,7 @@ def _synthetic(n_per_class: int, rng: np.random.Generator) -> tuple[np.ndarray, 
 @pytest.mark.parametrize("hidden", [0, 8])
 def test_a_fitted_model_classifies_what_it_was_fitted_on_and_survives_its_file(hidden, tmp_path):
     rng = np.random.default_rng(3)
-    x, y = _synthetic(40, rng)
+    x, y = _synthetic(80, rng)  # as many events a class as features
     x[::7, 5] = np.nan  # a sensor that gave nothing: its mean
     model = fit_direction_model(x, y, "test", hidden)
     x_new, y_new = _synthetic(20, np.random.default_rng(4))

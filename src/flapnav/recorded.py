@@ -103,13 +103,14 @@ class Recording:
 
     def rows(self) -> Iterator[tuple[float, ...]]:
         """(t_s, voltage_left_v, voltage_right_v, current_left_a, current_right_a,
-        reference_clearance_chords, gyro_x_rad_s, gyro_y_rad_s, gyro_z_rad_s, mocap_x_m,
-        mocap_y_m, mocap heading rad) per sample (NaN where it is not referencing, or has no
-        gyro or motion-capture sample): the arguments of ``Perception.update``."""
+        reference_clearance_chords, gyro_x_rad_s, gyro_y_rad_s, gyro_z_rad_s, accel_x_m_s2,
+        accel_y_m_s2, accel_z_m_s2, mocap_x_m, mocap_y_m, mocap heading rad) per sample (NaN
+        where it is not referencing, or has no IMU or motion-capture sample): the arguments
+        of ``Perception.update``."""
         nan = [math.nan] * self.samples
         arrays = [self.columns[name].tolist() for name in REQUIRED_COLUMNS]
         optional = []
-        for name in (REFERENCE_COLUMN, *GYRO_COLUMNS, "mocap_x_m", "mocap_y_m"):
+        for name in (REFERENCE_COLUMN, *IMU_COLUMNS, "mocap_x_m", "mocap_y_m"):
             column = self.columns.get(name)
             optional.append(nan if column is None else column.tolist())
         yaw = nan

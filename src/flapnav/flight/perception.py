@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from flapnav.flight.body import BodyRates
+from flapnav.flight.body import AxesHistory, BodyRates
 from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.collision import StrikeDetector, strike_like
 from flapnav.flight.direction import DirectionModel, direction_features, span_wingbeats
@@ -96,6 +96,7 @@ class Perception:
         )
         history_s = gate.lookback_s + gate.confirm_after_impact_s
         self.body = BodyRates(history_s=history_s)
+        self.force = AxesHistory(history_s=history_s)  # the accelerometer's, m/s²
         self.motion = MotionHistory(history_s=history_s)
         self.direction_model = direction_model
         self._span_wingbeats = span_wingbeats(params.direction)
@@ -127,6 +128,9 @@ class Perception:
         gyro_x_rad_s: float = math.nan,
         gyro_y_rad_s: float = math.nan,
         gyro_z_rad_s: float = math.nan,
+        accel_x_m_s2: float = math.nan,
+        accel_y_m_s2: float = math.nan,
+        accel_z_m_s2: float = math.nan,
         mocap_x_m: float = math.nan,
         mocap_y_m: float = math.nan,
         mocap_yaw_rad: float = math.nan,
@@ -141,6 +145,8 @@ class Perception:
         released: list[Event] = []
         if not math.isnan(gyro_x_rad_s):
             self.body.add(t_s, gyro_x_rad_s, gyro_y_rad_s, gyro_z_rad_s)
+        if not math.isnan(accel_x_m_s2):
+            self.force.add(t_s, accel_x_m_s2, accel_y_m_s2, accel_z_m_s2)
         if not math.isnan(mocap_x_m):
             self.motion.add(t_s, mocap_x_m, mocap_y_m, mocap_yaw_rad)
         if self._pending:
@@ -167,7 +173,7 @@ class Perception:
     def update_frame(
         self, frame: SensorFrame, reference_clearance_chords: float = math.nan
     ) -> list[Event]:
-        gyro, position = frame.gyro_rad_s, frame.mocap_position_m
+        gyro, accel, position = frame.gyro_rad_s, frame.accel_m_s2, frame.mocap_position_m
         mocap = (math.nan,) * 3
         if position is not None:
             yaw = float(yaw_of_quat(*frame.mocap_quat_wxyz))
@@ -180,6 +186,7 @@ class Perception:
             frame.current_right_a,
             reference_clearance_chords,
             *((math.nan,) * 3 if gyro is None else (float(g) for g in gyro)),
+            *((math.nan,) * 3 if accel is None else (float(a) for a in accel)),
             *mocap,
         )
 
@@ -287,6 +294,7 @@ class Perception:
             event.direction.sweep,
             self._rise_history,
             self.body,
+            self.force,
             self.motion,
             self.params.direction,
         )
