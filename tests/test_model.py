@@ -57,12 +57,13 @@ def free_joints(model: mujoco.MjModel) -> int:
 
 def test_flight_model_has_one_free_joint_the_stand_none(flight_model, stand_model) -> None:
     assert free_joints(flight_model) == 1
-    assert flight_model.nq == 7 + 4 and flight_model.nv == 6 + 4
+    # the free body, each wing's stroke and pitch hinges and its spar's yield
+    assert flight_model.nq == 7 + 4 + 2 and flight_model.nv == 6 + 4 + 2
     torso = ModelIndex.of(flight_model).torso_body
     assert flight_model.jnt_type[flight_model.body_jntadr[torso]] == mujoco.mjtJoint.mjJNT_FREE
     assert ModelIndex.of(flight_model).free
     assert free_joints(stand_model) == 0
-    assert stand_model.nq == 4  # stroke and pitch hinges of both wings only
+    assert stand_model.nq == 4 + 2  # stroke and pitch hinges and spar yields of the wings
     assert not ModelIndex.of(stand_model).free
 
 

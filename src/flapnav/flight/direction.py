@@ -7,12 +7,13 @@ wingbeats after, the body rates' departure (gyro) and the horizontal specific fo
 (accelerometer: the push of the touch itself, which a yielding spar keeps small) over that
 wingbeat and the four after from their mean over the three before and per half-wingbeat
 around it from the same half of the wingbeats before, and the horizontal velocity (motion
-capture, heading frame) before the impact and its change after. A fitted classifier (:class:`DirectionModel`: one hidden
-layer of rectified units and a multinomial logistic output, fitted by ``flapnav calibrate
-direction`` on flights labelled from their truth, or on a real robot's logs with a label
-file) gives the six directions and ``none`` (no wall: a false event) their probabilities.
-The windows are :class:`~flapnav.flight.perception_params.DirectionParams`, except the
-counts of gyro windows: those name the features, and so the model file's inputs. The
+capture, heading frame) before the impact and its change after. A fitted classifier
+(:class:`DirectionModel`: one hidden layer of rectified units and a multinomial logistic
+output, fitted by ``flapnav calibrate direction`` on flights labelled from their truth, or
+on a real robot's logs with a label file) gives the six directions and ``none`` (no wall: a
+false event) their probabilities. The windows are
+:class:`~flapnav.flight.perception_params.DirectionParams`, except the counts of IMU
+windows: those name the features, and so the model file's inputs. The
 package's model is ``flapnav/data/direction_model.json``; the reasons are in docs/model.md
 (Perception).
 """
