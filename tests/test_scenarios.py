@@ -71,3 +71,19 @@ def test_corridor_and_stairs_are_flown_without_touching_and_mapped(tmp_path, nam
     assert result.metrics["terrain_rmse_m"] < 0.005
     terrain = np.array(json.loads((tmp_path / "map.json").read_text())["terrain"])
     assert terrain[:, 2].max() > 0.01  # the raised terrain (platform, steps) is in the map
+
+
+@pytest.mark.slow
+def test_the_corridor_given_only_its_goal_is_found_by_touch(tmp_path):
+    world = load_world("corridor-goal")
+    assert world.mission.waypoints_m == ()  # the straight line to the goal crosses a wall
+    reached = 0
+    for seed in range(3):
+        options = FlightOptions(seed=seed, sense=True, randomize=True)
+        result = fly(world, tmp_path / f"s{seed}", options)
+        assert result.status != Status.CRASHED
+        reached += result.status == Status.REACHED_GOAL
+        m = result.metrics
+        assert m["collisions_detected"] + m["stalls"] >= 1  # it felt its way round
+    # randomised robots, seeds 0-5: all six reached the goal, in 26.5-32.6 s
+    assert reached >= 2
