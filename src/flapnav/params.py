@@ -454,20 +454,27 @@ class SimParams:
         return round(1.0 / (self.physics_dt_s * self.onboard_rate_hz))
 
 
+def _offset_inertia(mass_kg: float, com_m) -> np.ndarray:
+    """What a point mass at ``com_m`` adds to an inertia about the origin (parallel axes)."""
+    c = np.asarray(com_m, dtype=float)
+    return mass_kg * (c @ c * np.eye(3) - np.outer(c, c))
+
+
 def _about_origin(props: MassProperties) -> np.ndarray:
-    """The inertia matrix of a link about its frame's origin (parallel axes)."""
+    """The inertia matrix of a link about its frame's origin."""
     ixx, iyy, izz, ixy, ixz, iyz = props.inertia_kg_m2
     inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-    c = np.asarray(props.com_m)
-    return inertia + props.mass_kg * (c @ c * np.eye(3) - np.outer(c, c))
+    return inertia + _offset_inertia(props.mass_kg, props.com_m)
 
 
 def without(link: MassProperties, part: MassProperties) -> MassProperties:
     """What is left of ``link`` once ``part`` (same frame) is taken out of it."""
     mass = link.mass_kg - part.mass_kg
+    if mass <= 0.0:
+        raise ValueError("the part is not inside the link: no mass or inertia left")
     c = (link.mass_kg * np.asarray(link.com_m) - part.mass_kg * np.asarray(part.com_m)) / mass
-    left = _about_origin(link) - _about_origin(part) - mass * (c @ c * np.eye(3) - np.outer(c, c))
-    if mass <= 0.0 or np.linalg.eigvalsh(left).min() <= 0.0:
+    left = _about_origin(link) - _about_origin(part) - _offset_inertia(mass, c)
+    if np.linalg.eigvalsh(left).min() <= 0.0:
         raise ValueError("the part is not inside the link: no mass or inertia left")
     inertia = (left[0, 0], left[1, 1], left[2, 2], left[0, 1], left[0, 2], left[1, 2])
     return MassProperties(mass, tuple(float(v) for v in c), tuple(float(v) for v in inertia))
