@@ -75,6 +75,44 @@ def test_randomised_hover_holds_position_within_a_few_centimetres(tmp_path, seed
     assert log["z_m"].max() > log["z_m"][0] + 0.015
 
 
+def test_the_worst_built_robot_is_trimmed_inside_the_trim_bounds(tmp_path):
+    """The corner of the fabrication tolerances that rolls hardest (left wing forces −4 %,
+    torque constant +3 %, resistance +5 %, spring +2 %), 10 % heavier: it hovers with its
+    learnt trims inside their bounds, not pinned on one."""
+    from dataclasses import replace
+
+    from flapnav.flight.config import FlightParams
+    from flapnav.flight.mission import Phase
+    from flapnav.sim.randomize import _scaled
+
+    params = RobotParams()
+    body = params.body
+    heavy = replace(
+        body,
+        torso=_scaled(body.torso, 1.1),
+        leading_edge=_scaled(body.leading_edge, 1.1),
+        wing=_scaled(body.wing, 1.1),
+    )
+    fabrication = replace(
+        params.fabrication,
+        force_asymmetry=-0.04,
+        torque_constant_asymmetry=0.03,
+        resistance_asymmetry=0.05,
+        spring_asymmetry=0.02,
+    )
+    robot = replace(params, body=heavy, fabrication=fabrication)
+    options = FlightOptions(seed=0, hover_s=4.0, sense=False, figures=False)
+    result = fly(load_world("hover"), tmp_path, options, robot)
+    assert result.status == Status.REACHED_GOAL
+    log = read_log(tmp_path / "log.parquet")
+    hover = log["phase"] == Phase.ROUTE  # the timed hover
+    bound = np.array(FlightParams().attitude.trim_bound_n_m)
+    for axis, name in enumerate(("x", "y", "z")):
+        trim = np.abs(log[f"arc_trim_{name}_n_m"][hover])
+        assert trim.max() < 0.95 * bound[axis] and trim.mean() < 0.85 * bound[axis], name
+    assert np.abs(log["arc_trim_x_n_m"][hover]).mean() > 0.7e-3  # it needs more than Flappy's
+
+
 def test_route_is_followed_within_two_centimetres(tmp_path):
     world = world_of(
         'name = "route"\n[mission]\nstart = [-0.3, 0.0]\ngoal = [0.3, 0.0]\n'

@@ -162,6 +162,44 @@ def test_a_robot_that_advances_is_not_held_back():
     assert mission.blocked == []
 
 
+def _advance_beside(mission: Mission, t: float, offset_m: float, seconds: float) -> float:
+    """The robot advancing at the cruise speed, held ``offset_m`` to the right of its route."""
+    x = mission._position[0]
+    for _ in range(int(seconds / 0.002)):
+        mission.update(t, np.array([x, -offset_m, 0.03]))
+        t, x = t + 0.002, x + mission.plan.cruise_speed_m_s * 0.002
+    return t
+
+
+def test_a_robot_held_beside_its_route_avoids_what_it_leans_on():
+    avoid = MissionPlan.__dataclass_fields__["avoid"].default_factory()
+    mission = Mission(_plan(replan=True, ahead_reach_m=0.06, side_reach_m=0.084))
+    t = _fly_to_route(mission)
+    # advancing, but held to the right of its reference by more than a free robot strays
+    t = _advance_beside(mission, t, avoid.hold_lateral_m + 0.01, avoid.stall_s - 0.1)
+    assert mission.blocked == []  # not yet: a gust pushes it aside as long
+    position = mission._position.copy()
+    t = _advance_beside(mission, t, avoid.hold_lateral_m + 0.01, 0.2)
+    assert len(mission.blocked) == 1
+    blocked = mission.blocked[0]
+    assert blocked.direction in (Direction.FRONT_LEFT, Direction.BACK_LEFT)
+    # where its left wing tip reaches, beside where it was held
+    assert blocked.y_m == pytest.approx(position[1] + 0.084, abs=1e-9)
+    assert blocked.x_m == pytest.approx(position[0], abs=0.2 * mission.plan.cruise_speed_m_s)
+    assert mission.felt_m == [(blocked.x_m, blocked.y_m)] and mission.replans == 1
+
+
+def test_a_robot_near_its_route_or_swaying_across_it_is_not_held_sideways():
+    avoid = MissionPlan.__dataclass_fields__["avoid"].default_factory()
+    mission = Mission(_plan(replan=True, ahead_reach_m=0.06, side_reach_m=0.084))
+    t = _fly_to_route(mission)
+    t = _advance_beside(mission, t, avoid.hold_lateral_m - 0.01, 3 * avoid.stall_s)
+    for _ in range(4):  # swaying past the threshold from side to side
+        t = _advance_beside(mission, t, avoid.hold_lateral_m + 0.01, 0.6 * avoid.stall_s)
+        t = _advance_beside(mission, t, -avoid.hold_lateral_m - 0.01, 0.6 * avoid.stall_s)
+    assert mission.blocked == []
+
+
 @pytest.mark.slow
 def test_flights_in_one_world_start_from_the_map_of_the_ones_before(tmp_path):
     """Two flights in a goal-only wall world of the dev split (randomised robots): the

@@ -32,7 +32,7 @@ from flapnav.flight.direction import DirectionModel
 from flapnav.flight.events import Direction
 from flapnav.flight.inflight import FlightModel
 from flapnav.flight.mission import Mission, MissionPlan, Phase
-from flapnav.flight.navigation import contact_reach_m
+from flapnav.flight.navigation import contact_reach_m, side_reach_m
 from flapnav.flight.perception import Perception
 from flapnav.flight.perception_params import (
     PERCEPTION_FILE,
@@ -152,6 +152,7 @@ def mission_plan(world: World, options: FlightOptions) -> MissionPlan:
         "gear_reach_m": 0.5 * design.body.landing_ring_diameter_m
         + design.body.landing_ring_tube_radius_m,
         "ahead_reach_m": contact_reach_m(Direction.FRONT)[0],
+        "side_reach_m": side_reach_m(),
         "sense_ground": options.sense,
         "avoid_walls": options.sense,
     }

@@ -74,7 +74,9 @@ class AttitudeGains:
     # trim adaptation rates, N·m/(rad/s)/s: the trims are learnt in about k_linear/gamma
     # (0.07-0.09 s in roll and pitch) after the take-off; faster in pitch is a limit cycle
     gamma: Vec3 = (3e-3, 1.5e-3, 1e-3)
-    trim_bound_n_m: Vec3 = (0.7e-3, 0.6e-3, 0.4e-3)  # flappy's ±0.7/±0.25/±0.1 N·mm, widened
+    # flappy's ±0.7/±0.25/±0.1 N·mm, widened: in roll, the fabrication tolerances' worst
+    # corner (docs/plant.md) on a 10 % heavier robot needs about 1 N·mm at hover
+    trim_bound_n_m: Vec3 = (1.2e-3, 0.6e-3, 0.4e-3)
     max_tilt_rad: float = 0.35
 
 

@@ -60,6 +60,7 @@ class MissionPlan:
     chord_m: float
     gear_reach_m: float = 0.0  # the robot's geometry: the landing ring's reach from the axis
     ahead_reach_m: float = 0.0  # the robot's geometry: the wing tips' reach ahead at hover
+    side_reach_m: float = 0.0  # the robot's geometry: a wing tip's reach sideways
     hover_s: float = 1.0  # hover after take-off (or ground search) before moving on
     final_hover_s: float = 0.0  # hover at the goal (hover missions: their duration)
     land: bool = True
@@ -159,6 +160,7 @@ class Mission:
         self._cumulative = np.concatenate(([0.0], np.cumsum(lengths)))
         self.progress_m = 0.0
         self._stall = None  # (since when, along-track there): reset by a new route
+        self._sideways = None  # (since when, which side) the reference has stood off
 
     # --- geometry -------------------------------------------------------------------------
     def _point(self, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -279,7 +281,7 @@ class Mission:
         avoider = self.avoider
         z = self._z_reference(dt)
         if avoider.retreating(t_s) and avoider.retreat_target() is not None:
-            self._stall = None  # backing off is not being held: the watch starts after it
+            self._stall = self._sideways = None  # backing off is not being held
             return self._reference(avoider.retreat_target(), z)
         total = self._cumulative[-1]
         # the carrot leads the robot by at most max_lead_m: a robot held back (by a wall, a
@@ -290,12 +292,17 @@ class Mission:
         self.progress_m = max(self.progress_m, 0.0)
         ahead = self.progress_m - along_m >= 0.5 * plan.max_lead_m  # the carrot waits ahead
         if self._held_back(t_s, along_m, held=ahead and self.progress_m < total):
-            self._on_blocked(t_s)  # backs off, or plans a new route: the reference anew
+            _, travel = self._point(self.progress_m)
+            self._on_blocked(t_s, travel, self.plan.ahead_reach_m)  # backs off or replans
             return self._route_reference(t_s, 0.0, position_m)
         avoider.update_offset(dt, self.progress_m, self.progress_m >= total)
         point, direction = self._point(self.progress_m)
         left = np.array([-direction[1], direction[0]])
         point = point + avoider.offset_m * left
+        lateral_m = float((point - position_m[:2]) @ left)
+        if self._held_sideways(t_s, lateral_m):
+            self._on_blocked(t_s, math.copysign(1.0, lateral_m) * left, self.plan.side_reach_m)
+            return self._route_reference(t_s, 0.0, position_m)
         speed = plan.cruise_speed_m_s if self.progress_m < total else 0.0
         goal = self._route[-1]
         on_goal = self.progress_m >= total and avoider.offset_m == 0.0  # the carrot is there
@@ -321,10 +328,28 @@ class Mission:
         self._stall = (t_s, along_m)
         return True
 
-    def _on_blocked(self, t_s: float) -> None:
+    def _held_sideways(self, t_s: float, lateral_m: float) -> bool:
+        """Whether the robot has stood off its reference to one side by
+        AvoidParams.hold_lateral_m or more for AvoidParams.stall_s: something it leans on
+        beside it holds it there."""
+        p = self.plan.avoid
+        if abs(lateral_m) < p.hold_lateral_m:
+            self._sideways = None
+            return False
+        side = math.copysign(1.0, lateral_m)
+        if self._sideways is None or self._sideways[1] != side:
+            self._sideways = (t_s, side)
+            return False
+        if t_s - self._sideways[0] < p.stall_s:
+            return False
+        self._sideways = None
+        return True
+
+    def _on_blocked(self, t_s: float, toward: np.ndarray, reach_m: float) -> None:
+        """Held back: something lies ``reach_m`` from the robot ``toward`` (a unit vector)."""
         _, travel = self._point(self.progress_m)
         obstacle = self.avoider.on_blocked(
-            t_s, self._position, travel, self.progress_m, self.plan.ahead_reach_m
+            t_s, self._position, toward, travel, self.progress_m, reach_m
         )
         self.blocked.append(obstacle)
         self._replan_round(obstacle)

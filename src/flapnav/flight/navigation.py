@@ -66,6 +66,13 @@ def contact_reach_m(
     return (sweep * length * math.sin(stroke), side * (shoulder + length * math.cos(stroke)))
 
 
+def side_reach_m(model: ModelParams | None = None) -> float:
+    """How far beside the body origin a wing's tip reaches, at mid-stroke (m): where a wall
+    alongside the robot meets it."""
+    model = model or ModelParams()
+    return model.shoulder_half_width_m + model.wing_length_m
+
+
 @dataclass(frozen=True)
 class TerrainParams:
     """Terrain following (per wingbeat unless said otherwise)."""
@@ -269,6 +276,10 @@ class AvoidParams:
     # something it leans on holds it, felt or not
     stall_s: float = 1.5
     stall_progress_m: float = 0.05
+    # held sideways: the reference stood this far or more to one side of the robot for
+    # stall_s (the position loop, at 3 rad/s, closes a free robot's lateral error to under
+    # 2 cm within a second): something beside it holds it, a wall its wing leans on
+    hold_lateral_m: float = 0.04
 
 
 @dataclass
@@ -322,17 +333,20 @@ class WallAvoider:
         self,
         t_s: float,
         position_m: np.ndarray,
+        toward: np.ndarray,
         travel: np.ndarray,
         progress_m: float,
         reach_m: float,
     ) -> Obstacle:
-        """The robot cannot advance along ``travel`` (its progress stalled, the reference
-        held ahead of it): something it leans on lies within the wings' reach ahead
-        (``reach_m``). Recorded and avoided as a head-on strike there."""
-        travel = np.asarray(travel, dtype=float)
-        direction = max(Direction, key=lambda d: float(direction_vector(d) @ travel))
+        """The robot cannot move ``toward`` (a unit vector: along its ``travel`` when its
+        progress stalled, or to one side when it stood off its reference there): something
+        it leans on lies at the wings' reach that way (``reach_m``). Recorded and avoided as
+        a strike there."""
+        toward = np.asarray(toward, dtype=float)
+        direction = max(Direction, key=lambda d: float(direction_vector(d) @ toward))
         position_m = np.asarray(position_m, dtype=float)
-        return self._avoid(t_s, position_m, reach_m * travel, travel, direction, travel, progress_m)
+        travel = np.asarray(travel, dtype=float)
+        return self._avoid(t_s, position_m, reach_m * toward, toward, direction, travel, progress_m)
 
     def _avoid(
         self,
