@@ -269,6 +269,33 @@ def test_crash_and_first_touch_by_hand(tmp_path: Path) -> None:
     assert score.first_touch.direction == "back" and score.strike_direction_right is False
     assert score.crashed and score.outcome == Outcome.CRASHED
 
+    # a touch at mid-stroke, a wall beside the robot: either half-stroke of that side
+    beside = dict(truth)
+    beside["stroke_left_rad"] = np.where(np.arange(n) % 2 == 0, 0.1, -0.05)
+    for word, right_word in (("back-left", True), ("front-left", True), ("front", False)):
+        strike = {**sensed["obstacles"][0], "direction": word}
+        _write_flight(
+            tmp_path / word, PLATFORM_WORLD, beside, {"terrain": [], "obstacles": [strike]}
+        )
+        score = score_flight(tmp_path / word)
+        assert score.first_touch.beside and score.strike_direction_right is right_word, word
+
+    # the first sensed strike is judged by the touch that founded it, not an earlier graze
+    grazed = dict(truth)
+    grazed["contact_wing_right"] = np.zeros(n)
+    grazed["contact_wing_right"][int(np.searchsorted(t, 3.0))] = 1.0
+    grazed["stroke_right_rad"] = np.full(n, 0.8)
+    _write_flight(tmp_path / "grazed", PLATFORM_WORLD, grazed, sensed)
+    score = score_flight(tmp_path / "grazed")
+    assert score.first_touch.direction == "front-right"
+    assert score.sensed_touch.direction == "back-left" and score.strike_direction_right is True
+    unfounded = {**sensed["obstacles"][0], "t": 4.5}  # before the touch at 5 s
+    _write_flight(
+        tmp_path / "early", PLATFORM_WORLD, truth, {"terrain": [], "obstacles": [unfounded]}
+    )
+    score = score_flight(tmp_path / "early")
+    assert score.sensed_touch is None and score.strike_direction_right is False
+
     tipped = dict(truth)
     tipped["roll_rad"] = np.where(t > 19.0, 2.0, 0.0)
     _write_flight(tmp_path / "tipped", PLATFORM_WORLD, tipped, sensed)

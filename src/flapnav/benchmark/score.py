@@ -13,8 +13,12 @@ flight's own ``metrics.json`` scoring. Its definitions (``docs/benchmark.md``):
 - obstacle error: distance from a believed strike point to the nearest box surface;
 - unfounded strike: a sensed strike with no true wing touch in the second before it;
 - the first true touch: the first wing contact once airborne, by one wing or both (the other
-  within :data:`BOTH_WINGS_S`), in the front or back half-stroke (the touching wing's stroke
-  angle: positive ahead).
+  within :data:`BOTH_WINGS_S`), in the front or back half-stroke (the mean stroke angle of
+  the touching wings' contacts over those two wingbeats: positive ahead); one wing's touch
+  whose tip lies within a chord of mid-stroke there is *beside* the robot, where either
+  half-stroke's name of that side is right;
+- the first sensed strike's direction is right when it names the touch that founded it
+  (the last to begin before it of those touching in the :data:`STRIKE_FOUNDED_S` before it).
 """
 
 from __future__ import annotations
@@ -34,6 +38,9 @@ from flapnav.params import RobotParams
 from flapnav.world import Box, World, load_world
 
 _DESIGN = RobotParams()
+# a touch within a chord of mid-stroke is beside the robot: the wing's own chord spans
+# more than the fore-and-aft offset of its tip there
+BESIDE_STROKE_RAD = math.asin(_DESIGN.wing.mean_chord_m / _DESIGN.wing.length_m)
 # at the goal: the goal point lies inside the robot's landing ring (6 cm radius)
 GOAL_TOLERANCE_M = 0.5 * _DESIGN.body.landing_ring_diameter_m
 WINGBEAT_S = 1.0 / 34.0  # the Hummingbird flaps at about 34 Hz
@@ -75,6 +82,14 @@ class Touch:
 
     direction: str
     t_s: float
+    beside: bool = False  # one wing at mid-stroke: either half-stroke's name is right
+
+    def named_by(self, word: str) -> bool:
+        """Whether the sensed direction ``word`` is right for this touch."""
+        if self.beside:
+            side = self.direction.split("-", 1)[1]
+            return word in (f"front-{side}", f"back-{side}")
+        return word == self.direction
 
 
 @dataclass(frozen=True)
@@ -101,6 +116,7 @@ class FlightScore:
     first_touch: Touch | None
     first_sensed: str | None
     first_sensed_t_s: float | None
+    sensed_touch: Touch | None  # the true touch that founded the first sensed strike
     has_boxes: bool
     reported_status: str | None
 
@@ -115,10 +131,11 @@ class FlightScore:
 
     @property
     def strike_direction_right(self) -> bool | None:
-        """Whether the first sensed strike named the first true touch (None: not both)."""
+        """Whether the first sensed strike named the touch that founded it (False: no touch
+        founded it; None: no sensed strike, or no true touch in the flight)."""
         if self.first_touch is None or self.first_sensed is None:
             return None
-        return self.first_touch.direction == self.first_sensed
+        return self.sensed_touch is not None and self.sensed_touch.named_by(self.first_sensed)
 
     def as_dict(self) -> dict[str, Any]:
         record = asdict(self)
@@ -227,10 +244,15 @@ def touch_at(truth: dict, k: int, airborne: np.ndarray | None = None) -> Touch:
     window = slice(k, int(np.searchsorted(t, t[k] + BOTH_WINGS_S, side="right")))
     both = bool(left[window].any() and right[window].any())
     wing_left = bool(left[k])
-    stroke = truth["stroke_left_rad"][k] if wing_left else truth["stroke_right_rad"][k]
+    strokes = []
+    if both or wing_left:
+        strokes.append(truth["stroke_left_rad"][window][left[window]])
+    if both or not wing_left:
+        strokes.append(truth["stroke_right_rad"][window][right[window]])
+    stroke = float(np.mean(np.concatenate(strokes)))
     half = "front" if stroke > 0.0 else "back"
     side = "" if both else ("-left" if wing_left else "-right")
-    return Touch(half + side, float(t[k]))
+    return Touch(half + side, float(t[k]), not both and abs(stroke) < BESIDE_STROKE_RAD)
 
 
 def first_touch(truth: dict) -> Touch | None:
@@ -263,6 +285,15 @@ def touch_episodes(truth: dict) -> list[TouchEpisode]:
         TouchEpisode(touch_at(truth, int(a)), float(t[b]))
         for a, b in zip(starts, ends, strict=True)
     ]
+
+
+def founding_touch(episodes: list[TouchEpisode], t_s: float) -> Touch | None:
+    """The touch that founded a strike sensed at ``t_s``: the last to begin before it of
+    those still touching in the :data:`STRIKE_FOUNDED_S` before it (None: none was)."""
+    begun = [
+        e.touch for e in episodes if e.touch.t_s <= t_s and e.end_t_s >= t_s - STRIKE_FOUNDED_S
+    ]
+    return begun[-1] if begun else None
 
 
 def unfounded_strikes(truth: dict, obstacles: list[dict]) -> int:
@@ -299,7 +330,7 @@ def score_flight(run_dir: Path, world: World | None = None) -> FlightScore:
     if truth is None or truth["t_s"].size == 0:
         return FlightScore(
             Outcome.NO_FLIGHT, False, None, 0.0, (), (), len(obstacles), 0, None, None, None,
-            has_boxes, reported,
+            None, has_boxes, reported,
         )  # fmt: skip
     did_crash = crashed(truth)
     goal = np.asarray(world.mission.goal_m)
@@ -323,6 +354,9 @@ def score_flight(run_dir: Path, world: World | None = None) -> FlightScore:
         first_touch=first_touch(truth),
         first_sensed=obstacles[0]["direction"] if obstacles else None,
         first_sensed_t_s=float(obstacles[0]["t"]) if obstacles else None,
+        sensed_touch=(
+            founding_touch(touch_episodes(truth), float(obstacles[0]["t"])) if obstacles else None
+        ),
         has_boxes=has_boxes,
         reported_status=reported,
     )

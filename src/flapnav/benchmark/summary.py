@@ -124,6 +124,9 @@ def _flight_row(group: str, name: str, score: FlightScore, status: str) -> dict[
         "first_touch_t_s": score.first_touch.t_s if score.first_touch else None,
         "first_sensed": score.first_sensed,
         "first_sensed_t_s": score.first_sensed_t_s,
+        "sensed_touch": score.sensed_touch.direction if score.sensed_touch else None,
+        "sensed_touch_t_s": score.sensed_touch.t_s if score.sensed_touch else None,
+        "sensed_touch_beside": score.sensed_touch.beside if score.sensed_touch else None,
         "strike_direction_right": score.strike_direction_right,
     }
 

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from flapnav import __version__
+from flapnav.benchmark.score import touch_at
 from flapnav.experiments.executor import Task, run_tasks
 from flapnav.experiments.flight import FlightOptions, fly
 from flapnav.flight.config import FlightParams
@@ -40,7 +41,6 @@ LATERAL_SPREAD_M = 0.005  # the route's offset along y, drawn in ± this (the ot
 CRUISE_M_S = 0.10
 CRUISE_SPREAD_M_S = 0.02  # the speed drawn in CRUISE_M_S ± this
 TIME_LIMIT_S = 16.0
-BOTH_WINGS_S = 0.06  # the other wing touching this soon after the first: both wings
 MAX_PAYLOAD_G = 9.0  # with 12 g hover needs about 17 V
 
 
@@ -119,16 +119,12 @@ def first_touch(log: dict[str, np.ndarray]) -> tuple[str | None, float | None]:
     """The first wing touch's direction and time on the route (the log's ``phase``: a robot
     carrying a payload can brush the floor with a wing as it takes off), from the truth
     columns of a flight log."""
-    t = log["t_s"]
-    left, right = log["contact_wing_left"] > 0.5, log["contact_wing_right"] > 0.5
-    touching = (left | right) & (log["phase"] == float(Phase.ROUTE))
+    route = log["phase"] == float(Phase.ROUTE)
+    touching = ((log["contact_wing_left"] > 0.5) | (log["contact_wing_right"] > 0.5)) & route
     if not touching.any():
         return None, None
-    k = int(np.argmax(touching))
-    soon = slice(k, int(np.searchsorted(t, t[k] + BOTH_WINGS_S)))
-    wings = "" if (left[soon].any() and right[soon].any()) else ("-left" if left[k] else "-right")
-    stroke = log["stroke_left_rad"][k] if left[k] else log["stroke_right_rad"][k]
-    return ("front" if stroke > 0.0 else "back") + wings, float(t[k])
+    touch = touch_at(log, int(np.argmax(touching)), route)
+    return touch.direction, touch.t_s
 
 
 def fly_direction(
