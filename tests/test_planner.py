@@ -104,6 +104,22 @@ def test_a_strike_replans_the_route_round_every_point_felt():
     assert mission.avoider.offset_m == 0.0  # the route moves, not an offset from it
 
 
+def test_a_strike_is_placed_where_the_robot_was_at_impact_not_where_it_slid_to():
+    from flapnav.flight.navigation import contact_reach_m
+
+    mission = Mission(_plan())
+    t = _fly_to_route(mission)
+    impact = t
+    for _ in range(400):  # sliding 8 cm along the wall in the 0.8 s before confirmation
+        mission.update(t, np.array([0.3 + 0.1 * (t - impact), 0.0, 0.05]))
+        t += 0.002
+    event = CollisionEvent(t, Direction.FRONT_LEFT, 1.5, HalfStroke.FORWARD, 10, impact)
+    obstacle = mission.on_collision(event)
+    reach = contact_reach_m(Direction.FRONT_LEFT)
+    assert obstacle.x_m == pytest.approx(0.3 + reach[0], abs=0.006)  # within its wingbeat
+    assert obstacle.y_m == pytest.approx(reach[1])
+
+
 def test_a_given_route_is_shifted_not_replanned_and_an_earlier_map_is_planned_round():
     mission = Mission(_plan())
     t = _fly_to_route(mission)

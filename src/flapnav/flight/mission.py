@@ -32,8 +32,9 @@ from flapnav.flight.planner import PlannerParams, plan_route
 TOUCHDOWN_MARGIN_M = 0.003  # back within this of the resting height: landed
 HELD_UP_M = 0.015  # this far above a descending reference, the robot is standing on something
 LAND_SEARCH_M = 0.08  # how far below the believed resting height a landing goes looking
-# a strike is placed at the robot's closest approach, in the sensed direction, over the
-# positions since its first counted wingbeat (less this: the wingbeat's own span)
+# a strike is placed at the robot's closest approach, in the sensed direction, over its first
+# counted wingbeat (± this: the wingbeat's own span), where the spar met the obstacle; later
+# positions are the robot's response (pressing into the yielding spar, sliding along a wall)
 IMPACT_MARGIN_S = 0.05
 
 
@@ -126,8 +127,9 @@ class Mission:
         if not self.plan.avoid_walls or self.phase not in (Phase.ROUTE, Phase.HOVER):
             return None
         _, travel = self._point(self.progress_m)
-        since = event.onset_t_s - (0.0 if event.impact_t_s is None else IMPACT_MARGIN_S)
-        path = [p for t, p in self._track if t >= since] or [self._position]
+        margin = 0.0 if event.impact_t_s is None else IMPACT_MARGIN_S
+        onset = event.onset_t_s
+        path = [p for t, p in self._track if abs(t - onset) <= margin] or [self._position]
         obstacle = self.avoider.on_collision(
             event, np.array(path), travel, self.progress_m, reach_m
         )

@@ -315,7 +315,7 @@ class WallAvoider:
     ) -> Obstacle:
         """Record the strike and start the avoidance manoeuvre.
 
-        ``path_m``: the believed positions (N × 3, or one position) since the strike's first
+        ``path_m``: the believed positions (N × 3, or one position) over the strike's first
         counted wingbeat; ``reach_m``: where the struck spar met the obstacle from the body
         (:func:`contact_reach_m`; None: at the hover drive). The strike is placed at that
         reach from the path's position farthest toward it, the closest approach. The route
