@@ -83,15 +83,15 @@ def test_the_worst_built_robot_is_trimmed_inside_the_trim_bounds(tmp_path):
 
     from flapnav.flight.config import FlightParams
     from flapnav.flight.mission import Phase
-    from flapnav.sim.randomize import _scaled
+    from flapnav.sim.randomize import scaled
 
     params = RobotParams()
     body = params.body
     heavy = replace(
         body,
-        torso=_scaled(body.torso, 1.1),
-        leading_edge=_scaled(body.leading_edge, 1.1),
-        wing=_scaled(body.wing, 1.1),
+        torso=scaled(body.torso, 1.1),
+        leading_edge=scaled(body.leading_edge, 1.1),
+        wing=scaled(body.wing, 1.1),
     )
     fabrication = replace(
         params.fabrication,

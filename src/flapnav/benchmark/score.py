@@ -263,11 +263,15 @@ def first_touch(truth: dict) -> Touch | None:
     risen = z > z[0] + AIRBORNE_RISE_M
     if not risen.any():
         return None
-    airborne = np.arange(t.size) >= int(np.argmax(risen))
-    touching = ((truth["contact_wing_left"] > 0.5) | (truth["contact_wing_right"] > 0.5)) & airborne
+    return first_touch_within(truth, np.arange(t.size) >= int(np.argmax(risen)))
+
+
+def first_touch_within(truth: dict, mask: np.ndarray) -> Touch | None:
+    """The first wing touch among the samples ``mask`` keeps (None: none)."""
+    touching = ((truth["contact_wing_left"] > 0.5) | (truth["contact_wing_right"] > 0.5)) & mask
     if not touching.any():
         return None
-    return touch_at(truth, int(np.argmax(touching)), airborne)
+    return touch_at(truth, int(np.argmax(touching)), mask)
 
 
 def touch_episodes(truth: dict) -> list[TouchEpisode]:

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from flapnav import __version__
-from flapnav.benchmark.score import touch_at
+from flapnav.benchmark.score import first_touch_within
 from flapnav.experiments.executor import Task, run_tasks
 from flapnav.experiments.flight import FlightOptions, fly
 from flapnav.flight.config import FlightParams
@@ -119,12 +119,8 @@ def first_touch(log: dict[str, np.ndarray]) -> tuple[str | None, float | None]:
     """The first wing touch's direction and time on the route (the log's ``phase``: a robot
     carrying a payload can brush the floor with a wing as it takes off), from the truth
     columns of a flight log."""
-    route = log["phase"] == float(Phase.ROUTE)
-    touching = ((log["contact_wing_left"] > 0.5) | (log["contact_wing_right"] > 0.5)) & route
-    if not touching.any():
-        return None, None
-    touch = touch_at(log, int(np.argmax(touching)), route)
-    return touch.direction, touch.t_s
+    touch = first_touch_within(log, log["phase"] == float(Phase.ROUTE))
+    return (None, None) if touch is None else (touch.direction, touch.t_s)
 
 
 def fly_direction(

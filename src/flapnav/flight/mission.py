@@ -294,8 +294,7 @@ class Mission:
         self.progress_m = max(self.progress_m, 0.0)
         ahead = self.progress_m - along_m >= 0.5 * plan.max_lead_m  # the carrot waits ahead
         if self._held_back(t_s, along_m, held=ahead and self.progress_m < total):
-            _, travel = self._point(self.progress_m)
-            self._on_blocked(t_s, travel, self.plan.ahead_reach_m)  # backs off or replans
+            self._on_blocked(t_s, None, self.plan.ahead_reach_m)  # backs off or replans
             return self._route_reference(t_s, 0.0, position_m)
         avoider.update_offset(dt, self.progress_m, self.progress_m >= total)
         point, direction = self._point(self.progress_m)
@@ -347,11 +346,17 @@ class Mission:
         self._sideways = None
         return True
 
-    def _on_blocked(self, t_s: float, toward: np.ndarray, reach_m: float) -> None:
-        """Held back: something lies ``reach_m`` from the robot ``toward`` (a unit vector)."""
+    def _on_blocked(self, t_s: float, toward: np.ndarray | None, reach_m: float) -> None:
+        """Held back: something lies ``reach_m`` from the robot ``toward`` (a unit vector;
+        None: along the route)."""
         _, travel = self._point(self.progress_m)
         obstacle = self.avoider.on_blocked(
-            t_s, self._position, toward, travel, self.progress_m, reach_m
+            t_s,
+            self._position,
+            travel if toward is None else toward,
+            travel,
+            self.progress_m,
+            reach_m,
         )
         self.blocked.append(obstacle)
         self._replan_round(obstacle)

@@ -40,7 +40,8 @@ class RandomizationRanges:
     pitch_stop_mid_rad: tuple[float, float] = (-0.02, 0.02)
 
 
-def _scaled(props: MassProperties, scale: float) -> MassProperties:
+def scaled(props: MassProperties, scale: float) -> MassProperties:
+    """``props`` with its mass and inertia scaled by ``scale`` (its centre kept)."""
     return MassProperties(
         props.mass_kg * scale, props.com_m, tuple(v * scale for v in props.inertia_kg_m2)
     )
@@ -54,9 +55,9 @@ def randomize(
     body = params.body
     body = replace(
         body,
-        torso=_scaled(body.torso, rng.uniform(*r.mass_scale)),
-        leading_edge=_scaled(body.leading_edge, rng.uniform(*r.mass_scale)),
-        wing=_scaled(body.wing, rng.uniform(*r.mass_scale)),
+        torso=scaled(body.torso, rng.uniform(*r.mass_scale)),
+        leading_edge=scaled(body.leading_edge, rng.uniform(*r.mass_scale)),
+        wing=scaled(body.wing, rng.uniform(*r.mass_scale)),
     )
     joints = replace(
         params.joints,
