@@ -1,7 +1,8 @@
 """``flapnav bench``: what it reports and how it is asked (no timing is asserted).
 
 What they prove: the bench reports the bare step, the step with contacts off and with all
-constraints off, each with its real-time factor and its ratio to the bare step; the sweep
+constraints off, the plant, the closed-loop hover and the sensing flight, each with its
+real-time factor, and their ratios to the bare step; the sweep
 throughput reports, under a prefix per workload, flights per minute, the speed-up and the
 real-time factors that follow from its times; bad bench options exit 2 with one line.
 """
@@ -23,10 +24,13 @@ def test_bench_reports_the_step_with_contacts_and_constraints_off(capsys) -> Non
     assert main([*argv, "--sweep-trials", "0"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["world"] == "corridor"
-    for name in ("bare", "contacts_off", "constraints_off"):
+    for name in ("bare", "contacts_off", "constraints_off", "plant", "closed_loop", "sensing"):
         us = report[f"{name}_us_per_step"]
         assert us > 0.0
         assert report[f"{name}_real_time_factor"] == pytest.approx(1e6 / (us * 1e4))
+    for name in ("closed_loop", "sensing"):  # the flights against the bare step
+        ratio = report[f"{name}_us_per_step"] / report["bare_us_per_step"]
+        assert report[f"{name}_over_bare"] == pytest.approx(ratio)
     for name in ("contacts_off", "constraints_off"):
         ratio = report["bare_us_per_step"] / report[f"{name}_us_per_step"]
         assert report[f"bare_over_{name}"] == pytest.approx(ratio)

@@ -14,7 +14,10 @@ callback, ground ray casts, motor currents, ADC, IMU, motion capture, contact bo
 plus writing every tick's sensor and truth row to a Parquet log, stepped by the
 :class:`~flapnav.sim.runner.Runner` as every run is. Timings are medians over
 repeats, wall clock, one process (one core). (c) closed loop: a real hover flight (gravity
-on, take-off, hover, landing) with the flight software and the log, as `flapnav fly` runs it.
+on, take-off, hover, landing) with the flight software and the log, as `flapnav fly` runs it;
+(e) sensing flight: the world's own mission flown as the benchmark flies it (wing-loading
+perception driving altitude and wall avoidance, strikes and all), cut at the same simulated
+time.
 (d) sweep throughput: the same randomised sweep on one worker and on all cores
 (:func:`run_sweep_throughput`), for short trials (sensing hovers of 2 s) and long ones (the
 corridor's route, about 20 s of flight): flights per minute, the speed-up and the
@@ -59,6 +62,7 @@ class BenchResult:
     constraints_off_us_per_step: float
     plant_us_per_step: float
     closed_loop_us_per_step: float
+    sensing_us_per_step: float
 
     @property
     def ratio(self) -> float:
@@ -88,6 +92,9 @@ class BenchResult:
             "closed_loop_us_per_step": self.closed_loop_us_per_step,
             "closed_loop_real_time_factor": self.real_time_factor(self.closed_loop_us_per_step),
             "closed_loop_over_bare": self.closed_loop_us_per_step / self.bare_us_per_step,
+            "sensing_us_per_step": self.sensing_us_per_step,
+            "sensing_real_time_factor": self.real_time_factor(self.sensing_us_per_step),
+            "sensing_over_bare": self.sensing_us_per_step / self.bare_us_per_step,
         }
 
 
@@ -137,11 +144,17 @@ def _plant(world, params: RobotParams, volts: np.ndarray, log_dir: Path, seed: i
         return time.perf_counter() - start
 
 
-def _closed_loop(world, params: RobotParams, simulated_s: float, log_dir: Path, seed: int):
-    """A real hover flight (gravity on): plant + flight software + logging, µs per step."""
+def _closed_loop(
+    world, params: RobotParams, simulated_s: float, log_dir: Path, seed: int, sense: bool = False
+):
+    """A real flight (gravity on): plant + flight software + logging, µs per step. Without
+    ``sense`` a hover of ``simulated_s``; with it the world's mission, sensing, cut there."""
     from flapnav.experiments.flight import FlightOptions, fly
 
-    options = FlightOptions(seed=seed, hover_s=simulated_s, figures=False)
+    if sense:
+        options = FlightOptions(seed=seed, sense=True, time_limit_s=simulated_s, figures=False)
+    else:
+        options = FlightOptions(seed=seed, hover_s=simulated_s, figures=False)
     result = fly(world, log_dir / "flight", options, params)
     steps = result.metrics["flight_time_s"] / params.sim.physics_dt_s
     return 1e6 * result.metrics["sim_wall_time_s"] / steps
@@ -163,16 +176,18 @@ def run_bench(
     ticks = round(simulated_s / tick_dt)
     volts = _voltages(params, ticks, tick_dt)
     steps = ticks * nstep
-    bare, contacts_off, constraints_off, plant, closed = [], [], [], [], []
+    bare, contacts_off, constraints_off, plant, closed, sensing = [], [], [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         _plant(world, params, volts[:200], Path(tmp), seed)  # warm-up: compile and caches
         _closed_loop(world, flying, 0.5, Path(tmp), seed)
+        _closed_loop(world, flying, 0.5, Path(tmp), seed, sense=True)
         for _ in range(repeats):  # interleaved, so that a busy spell hits every measurement
             bare.append(_bare(xml, volts, nstep))
             contacts_off.append(_bare(xml, volts, nstep, CONTACTS_OFF))
             constraints_off.append(_bare(xml, volts, nstep, CONSTRAINTS_OFF))
             plant.append(_plant(world, params, volts, Path(tmp), seed))
             closed.append(_closed_loop(world, flying, simulated_s, Path(tmp), seed))
+            sensing.append(_closed_loop(world, flying, simulated_s, Path(tmp), seed, sense=True))
     per_step = [1e6 * float(np.median(t)) / steps for t in (bare, contacts_off, constraints_off)]
     return BenchResult(
         world_name,
@@ -181,6 +196,7 @@ def run_bench(
         *per_step,
         1e6 * float(np.median(plant)) / steps,
         float(np.median(closed)),
+        float(np.median(sensing)),
     )
 
 

@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import collections
 import enum
-import itertools
 import math
 from dataclasses import dataclass, field, replace
 
+import numba
 import numpy as np
 
 from flapnav.flight.control import Reference
@@ -405,27 +405,63 @@ class Mission:
         """Distance along the route of the route point nearest to ``xy``; with ``around_m``,
         of the route points within ``track_tie_m`` of the nearest distance, the one nearest
         along the route to ``around_m``."""
-        points = route_points(self._route, xy)
-        best, along_nearest = min(points)
-        if around_m is None:
-            return along_nearest
-        near = [along for distance, along in points if distance <= best + self.plan.track_tie_m]
-        return min(near, key=lambda along: abs(along - around_m))
+        distance, along = route_points(self._route, xy, self._cumulative)
+        around = math.nan if around_m is None else float(around_m)
+        return _along_track(distance, along, around, self.plan.track_tie_m)
 
     @staticmethod
     def cross_track_m(route: np.ndarray, xy: np.ndarray) -> float:
         """Distance from a point to the nearest segment of a polyline."""
-        return min(route_points(route, xy))[0]
+        return float(route_points(route, xy)[0].min())
 
 
-def route_points(route: np.ndarray, xy: np.ndarray) -> list[tuple[float, float]]:
-    """Per segment of the polyline ``route``, (distance from ``xy``, distance along the
-    route) of the segment's point nearest to ``xy``."""
-    points, start = [], 0.0
-    for a, b in itertools.pairwise(route):
-        seg = b - a
-        length = float(np.linalg.norm(seg))
-        t = 0.0 if length == 0.0 else min(1.0, max(0.0, float((xy - a) @ seg) / length**2))
-        points.append((float(np.linalg.norm(xy - (a + t * seg))), start + t * length))
-        start += length
-    return points
+def route_points(
+    route: np.ndarray, xy: np.ndarray, cumulative_m: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per segment of the polyline ``route`` (``cumulative_m``: the distances along it of
+    its points, if known), the distance from ``xy`` of the segment's point nearest to it and
+    that point's distance along the route."""
+    route = np.asarray(route, dtype=float)
+    if cumulative_m is None:
+        lengths = np.linalg.norm(np.diff(route, axis=0), axis=1)
+        cumulative_m = np.concatenate(([0.0], np.cumsum(lengths)))
+    return _route_points(route, cumulative_m, float(xy[0]), float(xy[1]))
+
+
+@numba.njit(cache=True)
+def _route_points(
+    route: np.ndarray, cumulative_m: np.ndarray, x: float, y: float
+) -> tuple[np.ndarray, np.ndarray]:
+    n = route.shape[0] - 1
+    distance, along = np.empty(n), np.empty(n)
+    for k in range(n):
+        ax, ay = route[k, 0], route[k, 1]
+        sx, sy = route[k + 1, 0] - ax, route[k + 1, 1] - ay
+        length = math.sqrt(sx * sx + sy * sy)
+        t = (
+            0.0
+            if length == 0.0
+            else min(1.0, max(0.0, ((x - ax) * sx + (y - ay) * sy) / length**2))
+        )
+        gx, gy = x - (ax + t * sx), y - (ay + t * sy)
+        distance[k] = math.sqrt(gx * gx + gy * gy)
+        along[k] = cumulative_m[k] + t * length
+    return distance, along
+
+
+@numba.njit(cache=True)
+def _along_track(distance: np.ndarray, along: np.ndarray, around_m: float, tie_m: float) -> float:
+    """Mission.along_track_m's choice among the segments' nearest points (``around_m`` NaN:
+    the nearest, the first along the route on a tie)."""
+    best = distance.min()
+    chosen = math.inf
+    if around_m != around_m:
+        for k in range(distance.shape[0]):
+            if distance[k] == best and along[k] < chosen:
+                chosen = along[k]
+        return chosen
+    gap = math.inf
+    for k in range(distance.shape[0]):
+        if distance[k] <= best + tie_m and abs(along[k] - around_m) < gap:
+            gap, chosen = abs(along[k] - around_m), along[k]
+    return chosen

@@ -174,10 +174,13 @@ class Perception:
         self, frame: SensorFrame, reference_clearance_chords: float = math.nan
     ) -> list[Event]:
         gyro, accel, position = frame.gyro_rad_s, frame.accel_m_s2, frame.mocap_position_m
-        mocap = (math.nan,) * 3
+        nan = math.nan
+        gx, gy, gz = (nan, nan, nan) if gyro is None else gyro.tolist()
+        ax, ay, az = (nan, nan, nan) if accel is None else accel.tolist()
+        mx = my = yaw = nan
         if position is not None:
+            mx, my = position[0].item(), position[1].item()
             yaw = float(yaw_of_quat(*frame.mocap_quat_wxyz))
-            mocap = (float(position[0]), float(position[1]), yaw)
         return self.update(
             frame.t_s,
             frame.voltage_left_v,
@@ -185,9 +188,15 @@ class Perception:
             frame.current_left_a,
             frame.current_right_a,
             reference_clearance_chords,
-            *((math.nan,) * 3 if gyro is None else (float(g) for g in gyro)),
-            *((math.nan,) * 3 if accel is None else (float(a) for a in accel)),
-            *mocap,
+            gx,
+            gy,
+            gz,
+            ax,
+            ay,
+            az,
+            mx,
+            my,
+            yaw,
         )
 
     def calibrated(self, stats: WingbeatStats) -> bool:

@@ -15,6 +15,8 @@ import math
 from dataclasses import dataclass
 from functools import lru_cache
 
+import numba
+import numpy as np
 from scipy import signal
 
 from flapnav.flight.perception_params import WingbeatParams
@@ -108,158 +110,189 @@ class LowPass:
     """Causal Butterworth low-pass, one sample at a time (direct form I per section: its
     state is past inputs and outputs, so it stays valid when the coefficients change)."""
 
-    __slots__ = ("_cutoff_hz", "_order", "_state")
+    __slots__ = ("_cutoff_hz", "_order", "_rate_hz", "_sections", "_state")
 
     def __init__(self, cutoff_hz: float, order: int) -> None:
         if order < 1:
             raise ValueError(f"filter order must be at least 1, not {order}")
         self._cutoff_hz = float(cutoff_hz)
         self._order = int(order)
-        self._state: list[list[float]] | None = None
+        self._rate_hz = 0
+        self._sections = np.zeros((0, 5))
+        self._state = np.zeros(1 + 4 * ((order + 1) // 2))
+
+    def sections(self, dt_s: float) -> np.ndarray:
+        """The sections for samples ``dt_s`` apart, (b0, b1, b2, a1, a2) per row."""
+        rate = round(1.0 / dt_s)
+        if rate != self._rate_hz:
+            self._rate_hz = rate
+            self._sections = np.array(low_pass_sections(rate, self._cutoff_hz, self._order))
+        return self._sections
 
     def step(self, x: float, dt_s: float) -> float:
         """Filter one sample ``x`` taken ``dt_s`` after the previous one (first: pass through)."""
-        sections = low_pass_sections(round(1.0 / dt_s), self._cutoff_hz, self._order)
-        state = self._state
-        if state is None:  # start at rest on the first value (no start-up transient)
-            self._state = [[x, x, x, x] for _ in sections]
-            return x
-        for (b0, b1, b2, a1, a2), s in zip(sections, state, strict=True):
-            x1, x2, y1, y2 = s
-            y = b0 * x + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2
-            s[0], s[1], s[2], s[3] = x, x1, y, y1
-            x = y
+        return _low_pass(float(x), self.sections(dt_s), self._state)
+
+
+@numba.njit(cache=True)
+def _low_pass(x: float, sections: np.ndarray, state: np.ndarray) -> float:
+    """One sample through the sections; ``state``: a started flag, then per section the
+    last two inputs and outputs (the first sample starts them at rest on its value)."""
+    if state[0] == 0.0:
+        state[0] = 1.0
+        state[1:] = x
         return x
+    for k in range(sections.shape[0]):
+        b0, b1, b2, a1, a2 = sections[k]
+        j = 1 + 4 * k
+        x1, x2, y1, y2 = state[j], state[j + 1], state[j + 2], state[j + 3]
+        y = b0 * x + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2
+        state[j], state[j + 1], state[j + 2], state[j + 3] = x, x1, y, y1
+        x = y
+    return x
 
 
-class _WingCycle:
-    """Phase detection and accumulation for one wing.
+# one wing's phase detection and accumulation state (_wing_sample): running extremes of the
+# drive, the levels of the last wingbeat, the running integrals ∫i dt (trapezoid rule), ∫v dt
+# and ∫v² dt (each voltage sample held over the interval ending at it, as the driver holds a
+# command), the previous sample, and snapshots (t, ∫i dt, ∫v dt, ∫v² dt) at the last zero
+# crossing each way and at the half-strokes' starts (t NaN: none yet), then the peaks
+_RUN_MAX, _RUN_MIN, _BIAS, _AMPLITUDE, _HALF = 0, 1, 2, 3, 4
+_CUM, _T_PREV, _D_PREV, _I_PREV = 5, 8, 9, 10
+_ZERO_UP, _ZERO_DOWN, _START, _DOWN = 11, 15, 19, 23
+_PEAKS = 27  # forward, backward
+_HYSTERESIS, _MIN_AMPLITUDE, _MIN_PERIOD, _MAX_PERIOD = 29, 30, 31, 32
+_WING_STATE = 33
+# a closed cycle's statistics (_wing_sample's ``out``), WingStats' fields in order
+_STATS = 11
 
-    Running integrals (∫i dt by the trapezoid rule; ∫v dt, ∫v² dt with each voltage sample
-    held over the interval ending at it, as the driver holds a command) are snapshotted at
-    the interpolated zero crossings, so half-stroke and cycle means are exact over the
-    crossing-to-crossing intervals, not over whole samples.
-    """
 
-    __slots__ = (
-        "_amplitude_v",
-        "_bias_v",
-        "_cum",
-        "_d_prev",
-        "_down",
-        "_half",
-        "_hysteresis",
-        "_i_prev",
-        "_max_period_s",
-        "_min_amplitude_v",
-        "_min_period_s",
-        "_peaks",
-        "_run_max_v",
-        "_run_min_v",
-        "_start",
-        "_t_prev",
-        "_zero_down",
-        "_zero_up",
-    )
+def _wing_stats(out: np.ndarray) -> WingStats:
+    t0, t1, mean_i, f_mean, f_peak, f_s, b_mean, b_peak, b_s, amplitude, bias = out.tolist()
+    forward, backward = HalfStrokeStats(f_mean, f_peak, f_s), HalfStrokeStats(b_mean, b_peak, b_s)
+    return WingStats(t0, t1, mean_i, forward, backward, amplitude, bias)
 
-    def __init__(
-        self,
-        hysteresis_fraction: float,
-        min_amplitude_v: float,
-        min_period_s: float,
-        max_period_s: float,
-    ) -> None:
-        self._hysteresis = hysteresis_fraction
-        self._min_amplitude_v = min_amplitude_v
-        self._min_period_s = min_period_s
-        self._max_period_s = max_period_s
-        self._bias_v: float | None = None
-        self._amplitude_v = 0.0
-        self._run_max_v = -math.inf
-        self._run_min_v = math.inf
-        self._half = 0  # +1 forward, -1 backward, 0 not yet known
-        self._cum = (0.0, 0.0, 0.0)  # ∫i dt, ∫v dt, ∫v² dt up to the last sample
-        self._t_prev = math.nan
-        self._d_prev = math.nan
-        self._i_prev = math.nan
-        # Snapshots (t, ∫i dt, ∫v dt, ∫v² dt) at zero crossings and half-stroke starts.
-        self._zero_up: tuple[float, float, float, float] | None = None
-        self._zero_down: tuple[float, float, float, float] | None = None
-        self._start: tuple[float, float, float, float] | None = None
-        self._down: tuple[float, float, float, float] | None = None
-        self._peaks = [-math.inf, -math.inf]  # forward, backward
 
-    def _levels(self) -> tuple[float, float]:
-        """(bias, hysteresis) in V for the crossing detector."""
-        if self._bias_v is not None:
-            bias, amplitude = self._bias_v, self._amplitude_v
-        else:  # before the first full wingbeat: the midrange of what was seen
-            bias = 0.5 * (self._run_max_v + self._run_min_v)
-            amplitude = 0.5 * (self._run_max_v - self._run_min_v)
-        return bias, max(self._hysteresis * amplitude, 1e-6)
+def _wing_state(params: WingbeatParams) -> np.ndarray:
+    state = np.full(_WING_STATE, math.nan)
+    state[_RUN_MAX], state[_RUN_MIN], state[_AMPLITUDE], state[_HALF] = -math.inf, math.inf, 0, 0
+    state[_CUM : _CUM + 3] = 0.0
+    state[_PEAKS : _PEAKS + 2] = -math.inf
+    state[_HYSTERESIS], state[_MIN_AMPLITUDE] = params.hysteresis_fraction, params.min_amplitude_v
+    state[_MIN_PERIOD], state[_MAX_PERIOD] = params.min_period_s, params.max_period_s
+    return state
 
-    def step(self, t_s: float, dt_s: float, v: float, i_filtered: float) -> WingStats | None:
-        if v > self._run_max_v:
-            self._run_max_v = v
-        if v < self._run_min_v:
-            self._run_min_v = v
-        ci, cv, cv2 = self._cum
-        i0 = self._i_prev if self._i_prev == self._i_prev else i_filtered
-        bias, hysteresis = self._levels()
-        d = v - bias
-        d_prev = self._d_prev
-        if d_prev == d_prev and (d_prev <= 0.0) != (d <= 0.0):
-            t0 = self._t_prev
-            t_zero = t0 + (t_s - t0) * d_prev / (d_prev - d)
-            h = t_zero - t0
-            i_part = h * (i0 + 0.5 * (i_filtered - i0) * h / dt_s)
-            snap = (t_zero, ci + i_part, cv + v * h, cv2 + v * v * h)
-            if d > 0.0:
-                self._zero_up = snap
-            else:
-                self._zero_down = snap
-        self._cum = (ci + 0.5 * (i0 + i_filtered) * dt_s, cv + v * dt_s, cv2 + v * v * dt_s)
-        self._t_prev, self._d_prev, self._i_prev = t_s, d, i_filtered
-        done = None
-        if self._half <= 0 and d > hysteresis:
-            snap = self._zero_up or (t_s, *self._cum)
-            if self._half < 0:
-                done = self._close_cycle(snap)
-            self._start = snap
-            self._down = None
-            self._half = 1
-            self._peaks = [-math.inf, -math.inf]
-        elif self._half >= 0 and d < -hysteresis:
-            self._down = self._zero_down or (t_s, *self._cum)
-            self._half = -1
-        if self._half != 0:
-            k = 0 if self._half > 0 else 1
-            if i_filtered > self._peaks[k]:
-                self._peaks[k] = i_filtered
-        return done
 
-    def _close_cycle(self, end: tuple[float, float, float, float]) -> WingStats | None:
-        start, down = self._start, self._down
-        if start is None or down is None:
-            return None
-        period = end[0] - start[0]
-        t_fwd = down[0] - start[0]
-        t_bwd = end[0] - down[0]
-        if not (period > 0.0 and t_fwd > 0.0 and t_bwd > 0.0):
-            return None
-        mean_v = (end[2] - start[2]) / period
-        var_v = max((end[3] - start[3]) / period - mean_v * mean_v, 0.0)
-        amplitude = math.sqrt(2.0 * var_v)
-        self._bias_v = mean_v
-        self._amplitude_v = amplitude
-        if not (self._min_period_s <= period <= self._max_period_s):
-            return None
-        if amplitude < self._min_amplitude_v:
-            return None
-        forward = HalfStrokeStats((down[1] - start[1]) / t_fwd, self._peaks[0], t_fwd)
-        backward = HalfStrokeStats((end[1] - down[1]) / t_bwd, self._peaks[1], t_bwd)
-        mean_i = (end[1] - start[1]) / period
-        return WingStats(start[0], end[0], mean_i, forward, backward, amplitude, mean_v)
+@numba.njit(cache=True)
+def _wing_sample(
+    s: np.ndarray, t_s: float, dt_s: float, v: float, i_filtered: float, out: np.ndarray
+) -> bool:
+    """One sample of one wing's drive ``v`` and filtered current; True when it closed a
+    wingbeat whose statistics (``_STATS`` of them) are now in ``out``."""
+    if v > s[_RUN_MAX]:
+        s[_RUN_MAX] = v
+    if v < s[_RUN_MIN]:
+        s[_RUN_MIN] = v
+    ci, cv, cv2 = s[_CUM], s[_CUM + 1], s[_CUM + 2]
+    i0 = s[_I_PREV] if s[_I_PREV] == s[_I_PREV] else i_filtered
+    if s[_BIAS] == s[_BIAS]:
+        bias, amplitude = s[_BIAS], s[_AMPLITUDE]
+    else:  # before the first full wingbeat: the midrange of what was seen
+        bias = 0.5 * (s[_RUN_MAX] + s[_RUN_MIN])
+        amplitude = 0.5 * (s[_RUN_MAX] - s[_RUN_MIN])
+    hysteresis = max(s[_HYSTERESIS] * amplitude, 1e-6)
+    d = v - bias
+    d_prev = s[_D_PREV]
+    if d_prev == d_prev and (d_prev <= 0.0) != (d <= 0.0):
+        t0 = s[_T_PREV]
+        t_zero = t0 + (t_s - t0) * d_prev / (d_prev - d)
+        h = t_zero - t0
+        i_part = h * (i0 + 0.5 * (i_filtered - i0) * h / dt_s)
+        k = _ZERO_UP if d > 0.0 else _ZERO_DOWN
+        s[k], s[k + 1], s[k + 2], s[k + 3] = t_zero, ci + i_part, cv + v * h, cv2 + v * v * h
+    s[_CUM] = ci + 0.5 * (i0 + i_filtered) * dt_s
+    s[_CUM + 1] = cv + v * dt_s
+    s[_CUM + 2] = cv2 + v * v * dt_s
+    s[_T_PREV], s[_D_PREV], s[_I_PREV] = t_s, d, i_filtered
+    done = False
+    half = s[_HALF]
+    if half <= 0.0 and d > hysteresis:
+        if s[_ZERO_UP] == s[_ZERO_UP]:
+            e_t, e_i, e_v, e_v2 = s[_ZERO_UP], s[_ZERO_UP + 1], s[_ZERO_UP + 2], s[_ZERO_UP + 3]
+        else:
+            e_t, e_i, e_v, e_v2 = t_s, s[_CUM], s[_CUM + 1], s[_CUM + 2]
+        if half < 0.0:
+            done = _close_cycle(s, e_t, e_i, e_v, e_v2, out)
+        s[_START], s[_START + 1], s[_START + 2], s[_START + 3] = e_t, e_i, e_v, e_v2
+        s[_DOWN] = math.nan
+        s[_HALF] = 1.0
+        s[_PEAKS], s[_PEAKS + 1] = -math.inf, -math.inf
+    elif half >= 0.0 and d < -hysteresis:
+        if s[_ZERO_DOWN] == s[_ZERO_DOWN]:
+            s[_DOWN : _DOWN + 4] = s[_ZERO_DOWN : _ZERO_DOWN + 4]
+        else:
+            s[_DOWN], s[_DOWN + 1], s[_DOWN + 2], s[_DOWN + 3] = (
+                t_s,
+                s[_CUM],
+                s[_CUM + 1],
+                s[_CUM + 2],
+            )
+        s[_HALF] = -1.0
+    if s[_HALF] != 0.0:
+        k = _PEAKS if s[_HALF] > 0.0 else _PEAKS + 1
+        if i_filtered > s[k]:
+            s[k] = i_filtered
+    return done
+
+
+@numba.njit(cache=True)
+def _close_cycle(
+    s: np.ndarray, e_t: float, e_i: float, e_v: float, e_v2: float, out: np.ndarray
+) -> bool:
+    """Close the wingbeat at the snapshot (e_t, ∫i, ∫v, ∫v²): its statistics into ``out``
+    (False: no complete wingbeat, or one outside the period and amplitude bounds). The
+    drive's levels are updated either way."""
+    t0, t_down = s[_START], s[_DOWN]
+    if t0 != t0 or t_down != t_down:
+        return False
+    period = e_t - t0
+    t_fwd = t_down - t0
+    t_bwd = e_t - t_down
+    if not (period > 0.0 and t_fwd > 0.0 and t_bwd > 0.0):
+        return False
+    mean_v = (e_v - s[_START + 2]) / period
+    var_v = max((e_v2 - s[_START + 3]) / period - mean_v * mean_v, 0.0)
+    amplitude = math.sqrt(2.0 * var_v)
+    s[_BIAS], s[_AMPLITUDE] = mean_v, amplitude
+    if not (s[_MIN_PERIOD] <= period <= s[_MAX_PERIOD]) or amplitude < s[_MIN_AMPLITUDE]:
+        return False
+    out[0], out[1], out[2] = t0, e_t, (e_i - s[_START + 1]) / period
+    out[3], out[4], out[5] = (s[_DOWN + 1] - s[_START + 1]) / t_fwd, s[_PEAKS], t_fwd
+    out[6], out[7], out[8] = (e_i - s[_DOWN + 1]) / t_bwd, s[_PEAKS + 1], t_bwd
+    out[9], out[10] = amplitude, mean_v
+    return True
+
+
+@numba.njit(cache=True)
+def _track_sample(
+    t_s: float,
+    dt_s: float,
+    samples: np.ndarray,
+    sections: np.ndarray,
+    filters: np.ndarray,
+    wings: np.ndarray,
+    out: np.ndarray,
+) -> int:
+    """One sample (``samples``: left and right drive, left and right current) through both
+    wings' filters and cycles; bit 0 (left) and bit 1 (right) set where a wingbeat closed
+    (its statistics in ``out``'s row); the filtered currents are left in ``samples[2:4]``."""
+    closed = 0
+    for side in range(2):
+        i_filtered = _low_pass(samples[2 + side], sections, filters[side])
+        samples[2 + side] = i_filtered
+        if _wing_sample(wings[side], t_s, dt_s, samples[side], i_filtered, out[side]):
+            closed |= 1 << side
+    return closed
 
 
 class WingbeatTracker:
@@ -275,9 +308,11 @@ class WingbeatTracker:
 
     def __init__(self, params: WingbeatParams | None = None) -> None:
         p = params or WingbeatParams()
-        self._filters = (LowPass(p.cutoff_hz, p.filter_order), LowPass(p.cutoff_hz, p.filter_order))
-        args = (p.hysteresis_fraction, p.min_amplitude_v, p.min_period_s, p.max_period_s)
-        self._wings = (_WingCycle(*args), _WingCycle(*args))
+        self._filter = LowPass(p.cutoff_hz, p.filter_order)  # the design, per sample rate
+        self._filters = np.zeros((2, 1 + 4 * ((p.filter_order + 1) // 2)))
+        self._wings = np.stack([_wing_state(p), _wing_state(p)])
+        self._samples = np.zeros(4)
+        self._out = np.zeros((2, _STATS))
         self._pending: tuple[list[WingStats], list[WingStats]] = ([], [])
         self._t_prev_s: float | None = None
         self._count = 0
@@ -305,17 +340,19 @@ class WingbeatTracker:
             if not dt > 0.0:
                 raise ValueError(f"sample times must increase: {t_s} after {self._t_prev_s}")
         self._t_prev_s = t_s
-        fl, fr = self._filters
-        step = dt if dt > 0.0 else 1.0
-        il = fl.step(float(current_left_a), step)
-        ir = fr.step(float(current_right_a), step)
-        self.filtered_current_a = (il, ir)
-        left = self._wings[0].step(t_s, dt, float(voltage_left_v), il)
-        right = self._wings[1].step(t_s, dt, float(voltage_right_v), ir)
-        if left is not None:
-            self._pending[0].append(left)
-        if right is not None:
-            self._pending[1].append(right)
+        samples = self._samples
+        samples[0], samples[1] = voltage_left_v, voltage_right_v
+        samples[2], samples[3] = current_left_a, current_right_a
+        sections = self._filter.sections(dt if dt > 0.0 else 1.0)
+        closed = _track_sample(t_s, dt, samples, sections, self._filters, self._wings, self._out)
+        self.filtered_current_a = (float(samples[2]), float(samples[3]))
+        lefts, rights = self._pending
+        if closed:
+            for side in range(2):
+                if closed >> side & 1:
+                    self._pending[side].append(_wing_stats(self._out[side]))
+        elif not (lefts and rights):
+            return None  # nothing new to pair (the queues were trimmed when they last were)
         return self._pair(t_s)
 
     def update_frame(self, frame: SensorFrame) -> WingbeatStats | None:
