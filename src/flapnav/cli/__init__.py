@@ -269,7 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="simulation cost against bare MuJoCo stepping")
     p.add_argument("--world", default="hover", help="built-in scenario or world TOML path")
     p.add_argument(
-        "--seconds", type=in_range(float, 0.0, 600.0, "s"), default=10.0, help="simulated time, s"
+        "--seconds", type=in_range(float, 0.0, 600.0, "s"), default=30.0, help="simulated time, s"
     )
     p.add_argument(
         "--repeats", type=in_range(int, 0, 100), default=3, help="timed runs (the median counts)"

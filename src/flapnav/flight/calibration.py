@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from bisect import bisect_left
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -34,6 +34,7 @@ from flapnav.logs import write_json_atomic
 GROUND_FORMAT = "flapnav.ground_calibration/1"
 WALL_FORMAT = "flapnav.wall_bounds/1"
 DEFAULT_BAND_CHORDS = (2.8, 3.8)
+CURVE_MEMO = 16  # curves kept by GroundCalibration.curve_a (two wings, a few voltages each)
 # the paper's fit clearance: the 3.3 c̄ thresholds, and where the wall calibration was made
 FIT_CLEARANCE_CHORDS = 3.3
 GRID = tuple[tuple[float, ...], ...]
@@ -247,15 +248,25 @@ class GroundCalibration:
     band_chords: tuple[float, float] = DEFAULT_BAND_CHORDS
     bias_response: BiasResponse | None = None
     source: str = ""
+    # the curves of the last voltages asked for (a wingbeat asks for each several times)
+    _curves: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def fit(self, wing: Wing) -> LinearFit:
         return self.left if wing is Wing.LEFT else self.right
 
     def curve_a(self, wing: Wing, voltage_v: float) -> np.ndarray:
         """Cycle-mean current at each table clearance for ``voltage_v``
-        (:func:`interpolate_voltage`)."""
-        table = self.current_left_a if wing is Wing.LEFT else self.current_right_a
-        return interpolate_voltage(self.voltages_v, table, voltage_v)
+        (:func:`interpolate_voltage`), read-only."""
+        key = (wing, float(voltage_v))
+        curve = self._curves.get(key)
+        if curve is None:
+            if len(self._curves) >= CURVE_MEMO:
+                self._curves.clear()
+            table = self.current_left_a if wing is Wing.LEFT else self.current_right_a
+            curve = interpolate_voltage(self.voltages_v, table, voltage_v)
+            curve.flags.writeable = False
+            self._curves[key] = curve
+        return curve
 
     def current_at_a(self, wing: Wing, voltage_v: float, clearance_chords: float) -> float:
         """The calibrated cycle-mean current at a clearance (linear between table clearances)."""
