@@ -23,6 +23,7 @@ from flapnav.benchmark.generate import RANGES, WorldKind, generate_world
 from flapnav.benchmark.run import SPLIT_SEEDS, Split, benchmark, entries_for
 from flapnav.benchmark.score import (
     BOTH_WINGS_S,
+    GEAR_COLUMN,
     STRIKE_FOUNDED_S,
     TRUTH_COLUMNS,
     Outcome,
@@ -192,9 +193,8 @@ def _write_flight(
     (folder / "map.json").write_text(json.dumps({"frame": "world", "units": "m", **flight_map}))
     (folder / "metrics.json").write_text(json.dumps({"status": status}))
     n = len(truth["t_s"])
-    columns = {
-        name: np.asarray(truth.get(name, np.zeros(n)), dtype=float) for name in TRUTH_COLUMNS
-    }
+    names = [*TRUTH_COLUMNS, *([GEAR_COLUMN] if GEAR_COLUMN in truth else [])]
+    columns = {name: np.asarray(truth.get(name, np.zeros(n)), dtype=float) for name in names}
     pq.write_table(pa.table(columns), folder / "log.parquet")
 
 
@@ -295,6 +295,19 @@ def test_crash_and_first_touch_by_hand(tmp_path: Path) -> None:
     )
     score = score_flight(tmp_path / "early")
     assert score.sensed_touch is None and score.strike_direction_right is False
+    assert not score.sensed_by_gear
+    # the landing gear met something below the wings before the strike: still wrong, but
+    # said so (a log without the gear's column has no gear touch)
+    geared = dict(truth)
+    geared[GEAR_COLUMN] = np.where((t > 4.0) & (t < 4.6), 1.0, 0.0)
+    _write_flight(
+        tmp_path / "geared", PLATFORM_WORLD, geared, {"terrain": [], "obstacles": [unfounded]}
+    )
+    score = score_flight(tmp_path / "geared")
+    assert score.sensed_by_gear and score.strike_direction_right is False
+    assert group_summary([score])["strike_direction_gear_founded"] == 1
+    _write_flight(tmp_path / "founded", PLATFORM_WORLD, geared, sensed)
+    assert not score_flight(tmp_path / "founded").sensed_by_gear  # a wing founded this one
 
     tipped = dict(truth)
     tipped["roll_rad"] = np.where(t > 19.0, 2.0, 0.0)

@@ -11,6 +11,8 @@ import json
 
 import pytest
 
+from flapnav.benchmark.run import SPLIT_SEEDS, Split
+from flapnav.benchmark.summary import wilson_interval
 from flapnav.cli import main
 from flapnav.experiments.executor import task_seeds
 from flapnav.experiments.strikes import (
@@ -87,7 +89,8 @@ def test_first_touch_reads_wings_and_sweep_from_the_truth():
 
 def test_strike_battery_one_flight_per_direction(tmp_path, capsys):
     out = tmp_path / "strikes"
-    assert main(["strikes", "--seeds", "1", "--workers", "2", "--out", str(out)]) == 0
+    argv = ["strikes", "--seeds", "1", "--workers", "2", "--split", "dev", "--out", str(out)]
+    assert main(argv) == 0
     rows = list(csv.DictReader((out / "strike_battery.csv").open()))
     assert [r["direction"] for r in rows] == list(DIRECTIONS)
     # the flights touched the walls as the battery meant them to (a wall ahead or behind,
@@ -102,6 +105,15 @@ def test_strike_battery_one_flight_per_direction(tmp_path, capsys):
     # (tests/test_direction_model.py) and the benchmark's, over many flights, not six
     assert summary["overall"]["sensed"] >= 4
     assert sum(r["sensed"] == r["raw"] for r in rows) >= 5  # the map takes the event's direction
+    # each first strike is also judged as the benchmark judges it: by the touch that founded
+    # it (a wing's, in a direction's words, or the landing gear's)
+    assert {r["founded_by"] for r in rows} <= {*DIRECTIONS, "gear", ""}
+    overall = summary["overall"]
+    judged = [r["right_by_touch"] for r in rows if r["right_by_touch"]]
+    assert overall["judged_by_touch"] == len(judged)
+    assert overall["right_by_touch"] == judged.count("True")
+    assert overall["right_by_touch_ci95"] == wilson_interval(judged.count("True"), len(judged))
+    assert summary["split"] == "dev" and summary["base_seed"] == SPLIT_SEEDS[Split.DEV].start
     assert (out / "strike_battery.png").stat().st_size > 0
     assert "first strikes sensed from the right direction" in capsys.readouterr().out
 

@@ -13,7 +13,14 @@ from pathlib import Path
 
 from flapnav.argtypes import in_range, positive, seed
 from flapnav.benchmark.generate import WorldKind, generate_world
-from flapnav.benchmark.run import PAPER_SUITE, SPLIT_SIZE, SUMMARY_FILE, Split, benchmark
+from flapnav.benchmark.run import (
+    PAPER_SUITE,
+    SPLIT_SIZE,
+    SUMMARY_FILE,
+    TEST_SPLIT_REMINDER,
+    Split,
+    benchmark,
+)
 from flapnav.config import ConfigError
 from flapnav.experiments.sweep import BACKENDS, RayUnavailableError
 from flapnav.rundir import check_output_file
@@ -56,10 +63,7 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
     if (args.kinds is None) == (args.suite is None):
         raise ConfigError("command line", "--kinds", "give either --kinds or --suite paper")
     if args.split == Split.TEST.value:
-        print(
-            "test split: run to report, never to choose thresholds, gains or models",
-            file=sys.stderr,
-        )
+        print(TEST_SPLIT_REMINDER, file=sys.stderr)
     try:
         result = benchmark(
             args.kinds or [],

@@ -74,6 +74,7 @@ SPLIT_SEEDS = {
     Split.DEV: range(0, SPLIT_SIZE),
     Split.TEST: range(SPLIT_SIZE, 2 * SPLIT_SIZE),
 }
+TEST_SPLIT_REMINDER = "test split: run to report, never to choose thresholds, gains or models"
 
 
 @dataclass(frozen=True)

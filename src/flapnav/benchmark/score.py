@@ -64,6 +64,7 @@ TRUTH_COLUMNS = (
     "stroke_left_rad",
     "stroke_right_rad",
 )
+GEAR_COLUMN = "contact_gear"  # the landing ring's contact (an obstacle met below the wings)
 _TRUTH_STRIDE = 4  # the truth path for terrain ceilings at 500 Hz (2 mm apart at 0.1 m/s)
 
 
@@ -119,6 +120,8 @@ class FlightScore:
     sensed_touch: Touch | None  # the true touch that founded the first sensed strike
     has_boxes: bool
     reported_status: str | None
+    # no wing founded the first sensed strike, but the landing gear was touching then
+    sensed_by_gear: bool = False
 
     @property
     def success(self) -> bool:
@@ -313,10 +316,25 @@ def unfounded_strikes(truth: dict, obstacles: list[dict]) -> int:
     return count
 
 
+def gear_touching(truth: dict, t_s: float) -> bool:
+    """Whether the landing gear touched something in the :data:`STRIKE_FOUNDED_S` up to
+    ``t_s`` (False for a log without the gear's contact column)."""
+    gear = truth.get(GEAR_COLUMN)
+    if gear is None:
+        return False
+    t = truth["t_s"]
+    window = (t >= t_s - STRIKE_FOUNDED_S) & (t <= t_s)
+    return bool(np.any(gear[window] > 0.5))
+
+
 def read_truth(log_path: Path) -> dict[str, np.ndarray]:
-    """The truth columns of a flight log (``TRUTH_COLUMNS``) as arrays."""
-    table = pq.read_table(log_path, columns=list(TRUTH_COLUMNS))
-    return {name: table.column(name).to_numpy() for name in TRUTH_COLUMNS}
+    """The truth columns of a flight log (``TRUTH_COLUMNS``, and the gear's contact where
+    the log has it) as arrays."""
+    names = list(TRUTH_COLUMNS)
+    if GEAR_COLUMN in pq.read_schema(log_path).names:
+        names.append(GEAR_COLUMN)
+    table = pq.read_table(log_path, columns=names)
+    return {name: table.column(name).to_numpy() for name in names}
 
 
 def score_flight(run_dir: Path, world: World | None = None) -> FlightScore:
@@ -337,6 +355,9 @@ def score_flight(run_dir: Path, world: World | None = None) -> FlightScore:
             None, has_boxes, reported,
         )  # fmt: skip
     did_crash = crashed(truth)
+    sensed_touch = (
+        founding_touch(touch_episodes(truth), float(obstacles[0]["t"])) if obstacles else None
+    )
     goal = np.asarray(world.mission.goal_m)
     end = np.array([truth["x_m"][-1], truth["y_m"][-1]])
     distance = float(np.linalg.norm(end - goal)) if np.isfinite(end).all() else None
@@ -358,9 +379,10 @@ def score_flight(run_dir: Path, world: World | None = None) -> FlightScore:
         first_touch=first_touch(truth),
         first_sensed=obstacles[0]["direction"] if obstacles else None,
         first_sensed_t_s=float(obstacles[0]["t"]) if obstacles else None,
-        sensed_touch=(
-            founding_touch(touch_episodes(truth), float(obstacles[0]["t"])) if obstacles else None
-        ),
+        sensed_touch=sensed_touch,
         has_boxes=has_boxes,
         reported_status=reported,
+        sensed_by_gear=bool(obstacles)
+        and sensed_touch is None
+        and gear_touching(truth, float(obstacles[0]["t"])),
     )

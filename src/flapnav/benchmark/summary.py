@@ -96,6 +96,9 @@ def group_summary(scores: Sequence[FlightScore]) -> dict[str, Any]:
         "strike_direction_accuracy": _rate(right, len(judged)),
         "strike_direction_ci95": wilson_interval(right, len(judged)),
         "strike_direction_flights": len(judged),
+        "strike_direction_gear_founded": sum(
+            s.sensed_by_gear for s in scores if s.strike_direction_right is not None
+        ),
         "touched_flights": len(touched),
         "touched_flights_sensed": sum(s.sensed_strikes > 0 for s in touched),
         "outcomes": {o.value: sum(s.outcome == o for s in scores) for o in Outcome},
@@ -127,6 +130,7 @@ def _flight_row(group: str, name: str, score: FlightScore, status: str) -> dict[
         "sensed_touch": score.sensed_touch.direction if score.sensed_touch else None,
         "sensed_touch_t_s": score.sensed_touch.t_s if score.sensed_touch else None,
         "sensed_touch_beside": score.sensed_touch.beside if score.sensed_touch else None,
+        "sensed_by_gear": score.sensed_by_gear,
         "strike_direction_right": score.strike_direction_right,
     }
 

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from flapnav.argtypes import positive, seed
+from flapnav.benchmark.run import TEST_SPLIT_REMINDER, Split
 from flapnav.experiments.sense import sense
 from flapnav.experiments.strikes import MAX_PAYLOAD_G, run_battery
 from flapnav.flight.calibration import GroundCalibration, WallBounds
@@ -70,6 +72,8 @@ def add_sense_parser(sub: argparse._SubParsersAction) -> None:
 
 def _cmd_strikes(args: argparse.Namespace) -> int:
     check_output_dir(args.out, "strikes")
+    if args.split == Split.TEST.value:
+        print(TEST_SPLIT_REMINDER, file=sys.stderr)
     battery = run_battery(
         args.out,
         args.seeds,
@@ -77,19 +81,28 @@ def _cmd_strikes(args: argparse.Namespace) -> int:
         base_seed=args.seed,
         randomize=args.randomize,
         payloads_g=args.payload_g,
+        split=args.split,
     )
     overall = battery.summary["overall"]
     print(
         f"strike battery: {overall['right']}/{overall['flights']} first strikes sensed from the "
-        f"right direction ({overall['sensed']} sensed at all); {args.out / 'summary.json'}"
+        f"right direction ({overall['sensed']} sensed at all); {_by_touch(overall)}; "
+        f"{args.out / 'summary.json'}"
     )
     if len(args.payload_g) > 1:
         for g, part in battery.summary["per_payload"].items():
             print(
                 f"  {g} g payload (drive {part['drive_v']:.1f} V): {part['right']}/"
-                f"{part['flights']} right, {part['sensed']} sensed"
+                f"{part['flights']} right, {part['sensed']} sensed; {_by_touch(part)}"
             )
     return 0
+
+
+def _by_touch(rates: dict) -> str:
+    """The benchmark's judgement of a battery's first strikes, with its interval."""
+    interval = rates["right_by_touch_ci95"]
+    ci = "" if interval is None else f" [{100 * interval[0]:.1f}, {100 * interval[1]:.1f}] %"
+    return f"{rates['right_by_touch']}/{rates['judged_by_touch']} right by their touch{ci}"
 
 
 def _payload(text: str) -> float:
@@ -115,6 +128,12 @@ def add_strikes_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--seed", type=seed, default=0, help="base seed of the flights (default 0)")
     p.add_argument("--randomize", action="store_true", help="domain-randomised robots")
+    p.add_argument(
+        "--split",
+        choices=[s.value for s in Split],
+        default=None,
+        help="draw the flights from the benchmark's dev or test seeds (--seed counts into it)",
+    )
     p.add_argument(
         "--payload-g",
         type=_payload,

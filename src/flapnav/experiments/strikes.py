@@ -3,7 +3,10 @@
 The robot flies into a wall from each of the six directions (``front``/``back``: a wall across
 the route; the four sides: the wall's edge on the route, so only one wing reaches it), each
 flight approaching its own way (:func:`draw_approach`). A flight is scored from its log's truth
-(the first touch's wing(s) and sweep) against the first obstacle in its ``map.json``.
+(the first touch's wing(s) and sweep) against the first obstacle in its ``map.json``, and as
+the benchmark scores it: against the true touch that founded that strike
+(:mod:`flapnav.benchmark.score`), with Wilson 95 % intervals. A ``split`` (the benchmark's
+dev or test seeds) keeps a battery that reports apart from the ones that fit.
 docs/cli.md (``flapnav strikes``) gives the geometry, the scoring and the files written.
 """
 
@@ -19,7 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from flapnav import __version__
-from flapnav.benchmark.score import first_touch_within
+from flapnav.benchmark.run import SPLIT_SEEDS, Split
+from flapnav.benchmark.score import first_touch_within, score_flight
+from flapnav.benchmark.summary import wilson_interval
 from flapnav.experiments.executor import Task, run_tasks
 from flapnav.experiments.flight import FlightOptions, fly
 from flapnav.flight.config import FlightParams
@@ -110,6 +115,11 @@ class StrikeRow:
     right: bool
     touch_t_s: float | None
     sensed_t_s: float | None
+    founded_by: str | None  # the true touch that founded the first sensed strike ("gear":
+    # the landing gear alone was touching then)
+    founded_beside: bool | None  # that touch one wing's at mid-stroke (either half is right)
+    right_by_touch: bool | None  # the benchmark's judgement (None: nothing sensed or touched)
+    point_error_m: float | None  # the first strike's point from the nearest true surface
 
 
 COLUMNS = tuple(f.name for f in fields(StrikeRow))  # of strike_battery.csv
@@ -156,6 +166,8 @@ def fly_direction(
     sensed_t = obstacles[0]["t"] if obstacles else None
     codes = np.flatnonzero(log["event_collision"])
     raw = list(Direction)[int(log["event_collision"][codes[0]]) - 1].value if codes.size else None
+    score = score_flight(folder, world)
+    founded = score.sensed_touch
     return StrikeRow(
         direction,
         seed,
@@ -170,6 +182,10 @@ def fly_direction(
         sensed == direction,
         touch_t,
         sensed_t,
+        ("gear" if score.sensed_by_gear else None) if founded is None else founded.direction,
+        None if founded is None else founded.beside,
+        score.strike_direction_right,
+        score.obstacle_errors_m[0] if score.obstacle_errors_m else None,
     )
 
 
@@ -179,6 +195,8 @@ def summarise(rows: Sequence[StrikeRow]) -> dict:
 
     def rates(subset: Sequence[StrikeRow]) -> dict:
         n = len(subset)
+        judged = [r.right_by_touch for r in subset if r.right_by_touch is not None]
+        errors = [r.point_error_m for r in subset if r.point_error_m is not None]
         return {
             "flights": n,
             "right": sum(r.right for r in subset),
@@ -186,6 +204,13 @@ def summarise(rows: Sequence[StrikeRow]) -> dict:
             "sensed": sum(r.sensed is not None for r in subset),
             "touched_as_meant": sum(r.struck == r.direction for r in subset),
             "raw_right": sum(r.raw == r.direction for r in subset),
+            "judged_by_touch": len(judged),
+            "founded_by_gear": sum(r.founded_by == "gear" for r in subset),
+            "right_by_touch": sum(judged),
+            "right_by_touch_rate": sum(judged) / len(judged) if judged else None,
+            "right_by_touch_ci95": wilson_interval(sum(judged), len(judged)),
+            "point_error_median_m": float(np.median(errors)) if errors else None,
+            "point_error_p90_m": float(np.percentile(errors, 90)) if errors else None,
         }
 
     payloads = sorted({r.payload_g for r in rows})
@@ -219,8 +244,12 @@ def run_battery(
     randomize: bool = False,
     payloads_g: Sequence[float] = (0.0,),
     progress: bool = True,
+    split: Split | str | None = None,
 ) -> StrikeBattery:
-    """Fly ``seeds`` flights per direction and payload; write the CSV, summary and figure."""
+    """Fly ``seeds`` flights per direction and payload; write the CSV, summary and figure.
+    With a ``split``, the flights' base seed is ``base_seed`` into that split's seeds."""
+    if split is not None:
+        base_seed += SPLIT_SEEDS[Split(split)].start
     out_dir = claim_output_dir(out_dir, "strikes")
     tasks = [
         Task(fly_direction, (d, k, str(out_dir), randomize, g), label=f"{d} {g:g} g #{k}")
@@ -238,7 +267,11 @@ def run_battery(
         for row in rows:
             writer.writerow(asdict(row))
     tmp.replace(out_dir / "strike_battery.csv")
-    summary = summarise(rows)
+    summary = summarise(rows) | {
+        "split": None if split is None else Split(split).value,
+        "base_seed": base_seed,
+        "randomize": randomize,
+    }
     write_json_atomic(out_dir / "summary.json", summary)
     battery_figure(rows, out_dir / "strike_battery.png")
     return StrikeBattery(rows, summary, out_dir)
