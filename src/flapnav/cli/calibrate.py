@@ -17,7 +17,6 @@ from flapnav.experiments.calibration import (
     calibrate_ground,
     calibrate_wall,
 )
-from flapnav.experiments.direction_fit import BATTERY_SEEDS
 from flapnav.experiments.inflight import calibrate_flight
 from flapnav.flight.inflight import PAIRS
 from flapnav.logs import write_json_atomic
@@ -217,8 +216,8 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
     q.add_argument(
         "--battery-seeds",
         type=positive(int),
-        default=BATTERY_SEEDS,
-        help=f"strike-battery flights per direction and payload (default {BATTERY_SEEDS})",
+        default=8,
+        help="strike-battery flights per direction and payload (default 8)",
     )
     q.add_argument(
         "--flights",
