@@ -1,27 +1,9 @@
 """`flapnav bench`: the cost of the simulation against bare MuJoCo stepping of the same model.
 
-Both runs step the exported model of a world (default ``hover``) for the same simulated
-time, the same drive waveform and the same physics rate, with the robot in free flight:
-started 0.3 m above the floor with gravity switched off, so that open loop (no controller)
-it neither falls nor lands, as in flight — the flapping wings, their joint limits, the free
-body and the aerodynamics are live, no contacts.
-(a) bare: set the motor voltages and ``mj_step(m, d, nstep)`` per onboard tick, nothing
-else; the same with MuJoCo's contacts disabled (``mjDSBL_CONTACT``: no collision detection,
-no contact forces) and with every constraint disabled (``mjDSBL_CONSTRAINT``: the wing
-pitch stops and stroke limits too), which split the bare step into collision, joint limits
-and the rest; (b) plant: ``Plant.step`` (aerodynamics with ground effect in the compiled
-callback, ground ray casts, motor currents, ADC, IMU, motion capture, contact bookkeeping)
-plus writing every tick's sensor and truth row to a Parquet log, stepped by the
-:class:`~flapnav.sim.runner.Runner` as every run is. Timings are medians over
-repeats, wall clock, one process (one core). (c) closed loop: a real hover flight (gravity
-on, take-off, hover, landing) with the flight software and the log, as `flapnav fly` runs it;
-(e) sensing flight: the world's own mission flown as the benchmark flies it (wing-loading
-perception driving altitude and wall avoidance, strikes and all), cut at the same simulated
-time.
-(d) sweep throughput: the same randomised sweep on one worker and on all cores
-(:func:`run_sweep_throughput`), for short trials (sensing hovers of 2 s) and long ones (the
-corridor's route, about 20 s of flight): flights per minute, the speed-up and the
-real-time factors.
+Measured for the same simulated time, in one process, as medians of interleaved repeats:
+bare ``mj_step`` (also with contacts and with all constraints disabled), the plant with its
+log, a closed-loop hover, a sensing flight of the world's mission, and a sweep's speed-up
+from one worker to all cores. docs/cli.md (``flapnav bench``) gives the set-up of each.
 """
 
 from __future__ import annotations

@@ -168,6 +168,7 @@ def fly_direction(
     raw = list(Direction)[int(log["event_collision"][codes[0]]) - 1].value if codes.size else None
     score = score_flight(folder, world)
     founded = score.sensed_touch
+    founded_by = founded.direction if founded else ("gear" if score.sensed_by_gear else None)
     return StrikeRow(
         direction,
         seed,
@@ -182,7 +183,7 @@ def fly_direction(
         sensed == direction,
         touch_t,
         sensed_t,
-        ("gear" if score.sensed_by_gear else None) if founded is None else founded.direction,
+        founded_by,
         None if founded is None else founded.beside,
         score.strike_direction_right,
         score.obstacle_errors_m[0] if score.obstacle_errors_m else None,

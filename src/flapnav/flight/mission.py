@@ -158,8 +158,7 @@ class Mission:
 
     def _set_route(self, route_m: np.ndarray) -> None:
         self._route = np.asarray(route_m, dtype=float)
-        lengths = np.linalg.norm(np.diff(self._route, axis=0), axis=1)
-        self._cumulative = np.concatenate(([0.0], np.cumsum(lengths)))
+        self._cumulative = cumulative_m(self._route)
         self.progress_m = 0.0
         self._stall = None  # (since when, along-track there): reset by a new route
         self._sideways = None  # (since when, which side) the reference has stood off
@@ -416,16 +415,20 @@ class Mission:
 
 
 def route_points(
-    route: np.ndarray, xy: np.ndarray, cumulative_m: np.ndarray | None = None
+    route: np.ndarray, xy: np.ndarray, points_along_m: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Per segment of the polyline ``route`` (``cumulative_m``: the distances along it of
-    its points, if known), the distance from ``xy`` of the segment's point nearest to it and
-    that point's distance along the route."""
+    """Per segment of the polyline ``route`` (``points_along_m``: :func:`cumulative_m` of
+    it, if known), the distance from ``xy`` of the segment's point nearest to it and that
+    point's distance along the route."""
     route = np.asarray(route, dtype=float)
-    if cumulative_m is None:
-        lengths = np.linalg.norm(np.diff(route, axis=0), axis=1)
-        cumulative_m = np.concatenate(([0.0], np.cumsum(lengths)))
-    return _route_points(route, cumulative_m, float(xy[0]), float(xy[1]))
+    along = cumulative_m(route) if points_along_m is None else points_along_m
+    return _route_points(route, along, float(xy[0]), float(xy[1]))
+
+
+def cumulative_m(route: np.ndarray) -> np.ndarray:
+    """The distance along the polyline ``route`` of each of its points."""
+    lengths = np.linalg.norm(np.diff(route, axis=0), axis=1)
+    return np.concatenate(([0.0], np.cumsum(lengths)))
 
 
 @numba.njit(cache=True)

@@ -119,7 +119,7 @@ class LowPass:
         self._order = int(order)
         self._rate_hz = 0
         self._sections = np.zeros((0, 5))
-        self._state = np.zeros(1 + 4 * ((order + 1) // 2))
+        self._state = low_pass_state(order)
 
     def sections(self, dt_s: float) -> np.ndarray:
         """The sections for samples ``dt_s`` apart, (b0, b1, b2, a1, a2) per row."""
@@ -132,6 +132,11 @@ class LowPass:
     def step(self, x: float, dt_s: float) -> float:
         """Filter one sample ``x`` taken ``dt_s`` after the previous one (first: pass through)."""
         return _low_pass(float(x), self.sections(dt_s), self._state)
+
+
+def low_pass_state(order: int) -> np.ndarray:
+    """A fresh state for :func:`_low_pass`: the started flag and four values per section."""
+    return np.zeros(1 + 4 * ((order + 1) // 2))
 
 
 @numba.njit(cache=True)
@@ -217,26 +222,15 @@ def _wing_sample(
     done = False
     half = s[_HALF]
     if half <= 0.0 and d > hysteresis:
-        if s[_ZERO_UP] == s[_ZERO_UP]:
-            e_t, e_i, e_v, e_v2 = s[_ZERO_UP], s[_ZERO_UP + 1], s[_ZERO_UP + 2], s[_ZERO_UP + 3]
-        else:
-            e_t, e_i, e_v, e_v2 = t_s, s[_CUM], s[_CUM + 1], s[_CUM + 2]
+        end = _snapshot(s, _ZERO_UP, t_s)
         if half < 0.0:
-            done = _close_cycle(s, e_t, e_i, e_v, e_v2, out)
-        s[_START], s[_START + 1], s[_START + 2], s[_START + 3] = e_t, e_i, e_v, e_v2
+            done = _close_cycle(s, end, out)
+        s[_START : _START + 4] = end
         s[_DOWN] = math.nan
         s[_HALF] = 1.0
         s[_PEAKS], s[_PEAKS + 1] = -math.inf, -math.inf
     elif half >= 0.0 and d < -hysteresis:
-        if s[_ZERO_DOWN] == s[_ZERO_DOWN]:
-            s[_DOWN : _DOWN + 4] = s[_ZERO_DOWN : _ZERO_DOWN + 4]
-        else:
-            s[_DOWN], s[_DOWN + 1], s[_DOWN + 2], s[_DOWN + 3] = (
-                t_s,
-                s[_CUM],
-                s[_CUM + 1],
-                s[_CUM + 2],
-            )
+        s[_DOWN : _DOWN + 4] = _snapshot(s, _ZERO_DOWN, t_s)
         s[_HALF] = -1.0
     if s[_HALF] != 0.0:
         k = _PEAKS if s[_HALF] > 0.0 else _PEAKS + 1
@@ -246,12 +240,23 @@ def _wing_sample(
 
 
 @numba.njit(cache=True)
-def _close_cycle(
-    s: np.ndarray, e_t: float, e_i: float, e_v: float, e_v2: float, out: np.ndarray
-) -> bool:
-    """Close the wingbeat at the snapshot (e_t, ∫i, ∫v, ∫v²): its statistics into ``out``
-    (False: no complete wingbeat, or one outside the period and amplitude bounds). The
-    drive's levels are updated either way."""
+def _snapshot(s: np.ndarray, crossing: int, t_s: float) -> np.ndarray:
+    """A half-stroke's start: the zero crossing's snapshot at ``crossing``, or without one
+    (t NaN) the running integrals now."""
+    if s[crossing] == s[crossing]:
+        return s[crossing : crossing + 4].copy()
+    snap = np.empty(4)
+    snap[0] = t_s
+    snap[1:] = s[_CUM : _CUM + 3]
+    return snap
+
+
+@numba.njit(cache=True)
+def _close_cycle(s: np.ndarray, end: np.ndarray, out: np.ndarray) -> bool:
+    """Close the wingbeat at the snapshot ``end`` (t, ∫i, ∫v, ∫v²): its statistics into
+    ``out`` (False: no complete wingbeat, or one outside the period and amplitude bounds).
+    The drive's levels are updated either way."""
+    e_t, e_i, e_v, e_v2 = end[0], end[1], end[2], end[3]
     t0, t_down = s[_START], s[_DOWN]
     if t0 != t0 or t_down != t_down:
         return False
@@ -309,7 +314,7 @@ class WingbeatTracker:
     def __init__(self, params: WingbeatParams | None = None) -> None:
         p = params or WingbeatParams()
         self._filter = LowPass(p.cutoff_hz, p.filter_order)  # the design, per sample rate
-        self._filters = np.zeros((2, 1 + 4 * ((p.filter_order + 1) // 2)))
+        self._filters = np.stack([low_pass_state(p.filter_order)] * 2)
         self._wings = np.stack([_wing_state(p), _wing_state(p)])
         self._samples = np.zeros(4)
         self._out = np.zeros((2, _STATS))
