@@ -148,11 +148,13 @@ def test_the_package_model_was_fitted_by_the_command_and_beats_the_detector():
     model = DirectionModel.default()
     assert model.source.startswith("flapnav calibrate direction")
     report = model.report
-    # cross-validated by flight on the dev split and the strike battery: the fitted
-    # direction is right clearly more often than the detector's own reading
-    assert report["wall_right"]["n"] >= 250
+    # cross-validated by flight on the dev split and the strike battery (600 flights): the
+    # fitted direction is right clearly more often than the detector's own reading, and a
+    # flight's first wall more often than not
+    assert report["wall_right"]["n"] >= 1000
     assert report["wall_right"]["ci95"][0] > 1.5 * report["detector_wall_right"]["ci95"][1]
-    assert report["false_found"]["rate"] > 0.5
+    assert report["first_wall_right"]["ci95"][0] > 0.5
+    assert report["false_found"]["rate"] > 0.9
 
 
 @pytest.mark.slow
@@ -169,7 +171,10 @@ def test_the_command_flies_labels_cross_validates_and_writes_a_model_perception_
     assert report["events"] == sum(map(sum, report["confusion"])) > 20
     assert (out / "direction_confusion.png").stat().st_size > 10_000
     labels = sorted((out / "labels").glob("*.csv"))
-    assert len(labels) == 3 + 12  # three dev worlds, twelve battery flights
+    from flapnav.experiments.direction_fit import BATTERY_PAYLOADS_G
+
+    # three dev worlds, and a battery flight per direction and payload
+    assert len(labels) == 3 + 6 * len(BATTERY_PAYLOADS_G)
     assert any(read_touch_labels(path) for path in labels)  # the walls were touched
     assert (
         main(

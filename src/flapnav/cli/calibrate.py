@@ -17,6 +17,7 @@ from flapnav.experiments.calibration import (
     calibrate_ground,
     calibrate_wall,
 )
+from flapnav.experiments.direction_fit import BATTERY_SEEDS
 from flapnav.experiments.inflight import calibrate_flight
 from flapnav.flight.inflight import PAIRS
 from flapnav.logs import write_json_atomic
@@ -216,8 +217,8 @@ def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
     q.add_argument(
         "--battery-seeds",
         type=positive(int),
-        default=8,
-        help="strike-battery flights per direction and payload (default 8)",
+        default=BATTERY_SEEDS,
+        help=f"strike-battery flights per direction and payload (default {BATTERY_SEEDS})",
     )
     q.add_argument(
         "--flights",

@@ -10,8 +10,8 @@ confirms is labelled with the touch under its first counted wingbeat (from
 ``LABEL_BEFORE_WINGBEATS`` before that wingbeat's end to one after), or ``none``. Without
 recordings given, the command flies its own: the dev split's wall, clutter and corridor
 worlds (:func:`flapnav.benchmark.run.benchmark`) and the strike battery
-(:func:`flapnav.experiments.strikes.run_battery`: every direction, carrying 0 and 4 g, so
-10-15 V of drive), all with randomised robots.
+(:func:`flapnav.experiments.strikes.run_battery`: every direction, carrying 0, 3, 6 and 9 g,
+so about 11-14 V of drive), all with randomised robots.
 """
 
 from __future__ import annotations
@@ -44,8 +44,9 @@ LABEL_AFTER_WINGBEATS = 1
 KINDS = ("wall", "clutter", "corridor")  # the generated worlds with walls to strike
 FOLDS = 5  # cross-validation by flight: how the held-out report is made
 DIRECTIONS = tuple(d.value for d in Direction)
-BATTERY_PAYLOADS_G = (0.0, 4.0)  # the strike battery's: hover at about 11 and 13 V
+BATTERY_PAYLOADS_G = (0.0, 3.0, 6.0, 9.0)  # the strike battery's: hover at about 10.9 to 13.6 V
 BATTERY_SEED = 1000  # the battery's base seed (its flights draw from it)
+BATTERY_SEEDS = 25  # flights per direction and payload: 600 in all
 
 
 def write_touch_labels(log_path: Path, out_path: Path) -> Path:
@@ -277,7 +278,7 @@ def calibrate_directions(
     flights: Sequence[Path] = (),
     logs: Sequence[Path] = (),
     per_kind: int = 12,
-    battery_seeds: int = 8,
+    battery_seeds: int = BATTERY_SEEDS,
     hidden: int = 32,
     workers: int | None = None,
     progress: bool = True,
