@@ -139,34 +139,42 @@ def test_sense_on_a_sensing_flights_log_gives_the_flights_events(
     assert ground == [round(float(t), 4) for t in log["t_s"][log["event_ground"] > 0]]
 
 
+CSV_SEEDS = range(8)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_sense_on_a_real_robot_style_csv_of_a_wall_flight_gives_the_flights_collisions(
-    seed: int, tmp_path: Path
+def test_sense_on_real_robot_style_csvs_of_wall_flights_gives_the_flights_collisions(
+    tmp_path: Path,
 ) -> None:
-    """A CSV with the robot's own sensors only (drive voltages, currents, IMU, motion
-    capture: no known-clearance marks, nothing of flapnav's) references itself from its
-    take-off over the pad and confirms the flight's collisions, give or take two (a strike
-    of the bowing spar loads its motor 8-18 %: one near its bound may go either way)."""
+    """CSVs with the robot's own sensors only (drive voltages, currents, IMU, motion
+    capture: no known-clearance marks, nothing of flapnav's) reference themselves from
+    their take-off over the pad and confirm about the flights' collisions: over eight
+    randomised wall flights the total within a quarter, no flight off by more than three
+    (a touch whose rise sits near the bound, or whose judge is unsure, may go either way
+    when the reference is the recording's own)."""
     import csv
 
     from flapnav.experiments.flight import FlightOptions, fly
     from flapnav.logs import read_log
     from flapnav.world import load_world
 
-    fly(load_world("wall"), tmp_path / "run", FlightOptions(seed=seed, sense=True, randomize=True))
-    log = read_log(tmp_path / "run" / "log.parquet", [*SENSOR_COLUMNS, "event_collision"])
-    online = int(np.sum(log["event_collision"] > 0))
-    path = tmp_path / "robot.csv"
-    with path.open("w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(SENSOR_COLUMNS)
-        for row in zip(*(log[name] for name in SENSOR_COLUMNS), strict=True):
-            writer.writerow(["" if not np.isfinite(v) else f"{v:.7g}" for v in row])
-    result = sense(path, tmp_path / "out")
-    offline = sum(e.kind.value == "collision" for e in result.events)
-    assert online >= 1
-    assert abs(offline - online) <= 2
+    online, offline = [], []
+    for seed in CSV_SEEDS:
+        run = tmp_path / f"run-{seed}"
+        fly(load_world("wall"), run, FlightOptions(seed=seed, sense=True, randomize=True))
+        log = read_log(run / "log.parquet", [*SENSOR_COLUMNS, "event_collision"])
+        online.append(int(np.sum(log["event_collision"] > 0)))
+        path = tmp_path / f"robot-{seed}.csv"
+        with path.open("w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(SENSOR_COLUMNS)
+            for row in zip(*(log[name] for name in SENSOR_COLUMNS), strict=True):
+                writer.writerow(["" if not np.isfinite(v) else f"{v:.7g}" for v in row])
+        result = sense(path, tmp_path / f"out-{seed}")
+        offline.append(sum(e.kind.value == "collision" for e in result.events))
+    assert min(online) >= 1
+    assert abs(sum(offline) - sum(online)) <= 0.25 * sum(online)
+    assert max(abs(a - b) for a, b in zip(offline, online, strict=True)) <= 3
 
 
 def test_pad_marks_know_the_clearance_of_a_steady_hover_over_the_pad_until_it_leaves() -> None:
@@ -178,9 +186,28 @@ def test_pad_marks_know_the_clearance_of_a_steady_hover_over_the_pad_until_it_le
     x = np.interp(t, [0.0, 2.5, 4.0], [0.0, 0.0, 0.5])
     mocap = np.column_stack((x, np.zeros_like(t), z))
     mocap[np.arange(t.size) % 10 != 0] = np.nan  # 200 Hz
-    marks = pad_marks(t, drive, mocap, rest_stroke_plane_m=0.04, chord_m=0.02)
+    marks = pad_marks(t, drive, mocap, rest_stroke_plane_m=0.04, chord_m=0.02, lower_hold_s=1.0)
     assert np.all(np.isnan(marks[t < 0.49]))  # at rest: nothing yet
     assert np.all(marks[(t > 0.7) & (t < 1.2)] == 0.0)  # climbing: the manoeuvre
     steady = marks[(t > 1.6) & (t < 2.5)]
     assert steady == pytest.approx((0.08 - 0.02 + 0.04) / 0.02)  # 5 c̄ over the pad
     assert np.all(np.isnan(marks[t > 3.0]))  # away from the pad: sensing
+
+
+def test_pad_marks_end_the_reference_a_hold_into_its_lower_hover() -> None:
+    """The protocol's two hovers (far field, then 4 cm lower at the clearance): the marks
+    know both and end ``lower_hold_s`` into the lower one, while the robot still hovers
+    over the pad (the flight senses from there, as online)."""
+    from flapnav.flight.reference import pad_marks
+
+    t = np.arange(0.0, 8.0, 0.0005)
+    drive = np.where(t < 0.5, 0.0, 10.0)
+    z = np.interp(t, [0.0, 0.6, 1.4, 3.0, 6.3, 8.0], [0.02, 0.02, 0.10, 0.10, 0.06, 0.06])
+    mocap = np.column_stack((np.zeros_like(t), np.zeros_like(t), z))
+    mocap[np.arange(t.size) % 10 != 0] = np.nan  # 200 Hz
+    marks = pad_marks(t, drive, mocap, rest_stroke_plane_m=0.04, chord_m=0.02, lower_hold_s=1.0)
+    assert marks[(t > 2.0) & (t < 3.0)] == pytest.approx((0.10 - 0.02 + 0.04) / 0.02)
+    assert np.all(marks[(t > 3.4) & (t < 6.3)] == 0.0)  # the descent: the manoeuvre
+    lower = (t > 6.5) & (t < 7.3)
+    assert marks[lower] == pytest.approx((0.06 - 0.02 + 0.04) / 0.02)
+    assert np.all(np.isnan(marks[t > 7.45]))  # a second into the steady lower hover: sensing

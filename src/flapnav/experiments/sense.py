@@ -25,6 +25,7 @@ from flapnav.flight.calibration import GroundCalibration, WallBounds
 from flapnav.flight.direction import DirectionModel
 from flapnav.flight.events import Event, event_json
 from flapnav.flight.inflight import FlightModel
+from flapnav.flight.navigation import TerrainParams
 from flapnav.flight.perception import Perception, WingbeatRecord
 from flapnav.flight.perception_params import PERCEPTION_FILE, PerceptionParams, write_perception
 from flapnav.flight.reference import FlightReference, pad_marks
@@ -32,6 +33,9 @@ from flapnav.logs import write_json_atomic
 from flapnav.params import RobotParams, rest_stroke_plane_height_m
 from flapnav.recorded import REFERENCE_COLUMN, Recording, read_recording
 from flapnav.rundir import claim_output_dir
+
+# the mission's reference protocol, whose lower hover a recording's marks end with
+TERRAIN = TerrainParams()
 
 
 @dataclass(frozen=True)
@@ -82,7 +86,8 @@ def replay(
 def with_pad_marks(recording: Recording, params: PerceptionParams | None = None) -> Recording:
     """A recording with motion capture and no known-clearance marks, marked from its own
     take-off over the pad (:func:`~flapnav.flight.reference.pad_marks`, with the design
-    robot's geometry and ``params.reference``); any other as it is."""
+    robot's geometry, the mission's referenced time at its lower hover and
+    ``params.reference``); any other as it is."""
     if recording.has_reference or not recording.has_mocap:
         return recording
     design = RobotParams()
@@ -95,7 +100,8 @@ def with_pad_marks(recording: Recording, params: PerceptionParams | None = None)
         mocap,
         rest_stroke_plane_height_m(design),
         design.wing.mean_chord_m,
-        (params or PerceptionParams()).reference,
+        lower_hold_s=TERRAIN.reference_s - TERRAIN.settle_s,
+        params=(params or PerceptionParams()).reference,
     )
     return replace(recording, columns={**c, REFERENCE_COLUMN: marks})
 

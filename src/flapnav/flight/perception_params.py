@@ -189,6 +189,9 @@ class ReferenceParams:
     pad_steady_s: float = 0.3
     # m: held within this, a tenth of a chord
     pad_steady_m: float = 0.003
+    # m: a steady hover this much below an earlier one is the reference's lower hover (the
+    # protocol descends about 2 c̄ = 4 cm; a hover holds within pad_steady_m)
+    pad_descent_m: float = 0.01
     # V: below this drive the motors are off and the robot rests on its gear
     pad_drive_off_v: float = 0.5
 

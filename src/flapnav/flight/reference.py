@@ -10,6 +10,7 @@ measured. The reasons are in docs/model.md (Perception).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import replace
 
@@ -115,14 +116,17 @@ def pad_marks(
     mocap_m: np.ndarray,
     rest_stroke_plane_m: float,
     chord_m: float,
+    lower_hold_s: float,
     params: ReferenceParams | None = None,
 ) -> np.ndarray:
     """Known-clearance marks (``reference_clearance_chords``) for a recording without them,
-    from its motion capture (N × 3, NaN where no sample arrived): from take-off until the
-    robot first goes ``pad_radius_m`` from where it rested, a height held within
-    ``pad_steady_m`` for ``pad_steady_s`` is a known clearance over the floor it rested on
-    (the stroke plane ``rest_stroke_plane_m`` above it at rest), the rest of that time is
-    marked 0 (the manoeuvre), and everything after NaN."""
+    from its motion capture (N × 3, NaN where no sample arrived): from take-off, a height
+    held within ``pad_steady_m`` for ``pad_steady_s`` is a known clearance over the floor
+    it rested on (the stroke plane ``rest_stroke_plane_m`` above it at rest), the rest is
+    marked 0 (the manoeuvre); the marks end (NaN after) once a hover ``pad_descent_m``
+    below an earlier one has stayed steady for ``lower_hold_s`` (the reference's second
+    hover, as the robot's own protocol ends it), or where the robot first goes
+    ``pad_radius_m`` from where it rested."""
     params = params or ReferenceParams()
     marks = np.full(len(t_s), np.nan)
     arrived = np.flatnonzero(np.isfinite(mocap_m[:, 0]))
@@ -133,6 +137,7 @@ def pad_marks(
     rest = np.median(mocap_m[resting], axis=0)
     start = int(resting[-1]) + 1
     history: deque[tuple[float, float]] = deque()
+    highest, lower_since = -math.inf, math.nan
     following = arrived[arrived >= start]
     marks[start : following[0] if following.size else len(t_s)] = 0.0  # the drive starting
     for i, k in enumerate(following):
@@ -147,6 +152,14 @@ def pad_marks(
             max(heights) - min(heights) <= params.pad_steady_m
         )
         risen = z - rest[2] > params.pad_steady_m
+        if not (steady and risen):
+            lower_since = math.nan  # the lower hover's hold counts while it stays steady
+        else:
+            highest = max(highest, z)
+            if math.isnan(lower_since) and z < highest - params.pad_descent_m:
+                lower_since = float(t_s[k])
+        if t_s[k] - lower_since >= lower_hold_s:
+            break  # the reference is over: sensing from here on
         mark = (z - rest[2] + rest_stroke_plane_m) / chord_m if steady and risen else 0.0
         marks[k : following[i + 1] if i + 1 < following.size else len(t_s)] = mark
     return marks
