@@ -139,6 +139,15 @@ def test_flight_options_check_the_map_points():
             FlightOptions(felt_m=bad)
 
 
+def test_flight_options_check_the_carried_depth_gain():
+    from flapnav.flight.reference import CarriedDepth
+
+    FlightOptions(carried_depth=CarriedDepth((1.1, 0.9), 60))
+    for bad in (CarriedDepth((1.1, float("nan")), 60), CarriedDepth((1.1, -1.0), 60), (1.0, 1.0)):
+        with pytest.raises(ConfigError, match="carried_depth"):
+            FlightOptions(carried_depth=bad)
+
+
 def _hold(mission: Mission, t: float, x: float, seconds: float) -> float:
     """The robot held at ``x`` on the route (0.03 m up) for ``seconds``."""
     for _ in range(int(seconds / 0.002)):

@@ -83,3 +83,59 @@ def test_mission_marks_only_its_two_settled_hovers_as_known_clearances() -> None
     assert np.sum(np.isclose(heights, top, atol=0.01)) > 400  # ≥ 0.8 s at 2 ms
     assert np.sum(np.isclose(heights, bottom, atol=0.01)) > 400
     assert np.all(np.isclose(heights, top, atol=0.01) | np.isclose(heights, bottom, atol=0.01))
+
+
+@pytest.mark.parametrize(("scale", "depth"), [(0.94, 1.6), (1.05, 0.6)])
+def test_a_carried_depth_gain_and_the_lower_hover_alone_recover_a_drifted_scale(
+    scale, depth
+) -> None:
+    """A later flight of the same robot: its depth gain carried from the first flight's
+    two hovers, its current 3 % lower (the scale drifts), referenced at 3.3 c̄ alone."""
+    from flapnav.flight.reference import CarriedDepth
+
+    first = FlightReference(GROUND, BOUNDS)
+    k = 0
+    for clearance in (5.5, 3.3):
+        for _ in range(30):
+            first.add(wingbeat(k, 10.5, clearance, scale, depth), clearance)
+            k += 1
+    carried = CarriedDepth.of(first)
+    assert carried.wingbeats == 60
+    later = FlightReference(GROUND, BOUNDS, carried=carried)
+    for j in range(30):
+        later.add(wingbeat(j, 10.5, 3.3, 0.97 * scale, depth), 3.3)
+    assert later.depth_gain == pytest.approx(first.depth_gain, rel=0.02)
+    assert later.cycle_scale == pytest.approx([0.97 * scale] * 2, rel=0.01)
+    assert CarriedDepth.of(later) == carried  # the lower hover does not measure the depth
+    uncarried = FlightReference(GROUND, BOUNDS)
+    for j in range(30):
+        uncarried.add(wingbeat(j, 10.5, 3.3, 0.97 * scale, depth), 3.3)
+    assert uncarried.depth_gain[0] != pytest.approx(depth, rel=0.02)  # k = 1 would be wrong
+
+
+def test_a_mission_with_its_depth_carried_references_at_the_clearance_only() -> None:
+    """No far-field hover and no descent: the climb ends at the mission clearance, which is
+    marked for the referenced time of one hover, and the phase is over in reference_s."""
+    from dataclasses import replace
+
+    from flapnav.experiments.flight import FlightOptions, mission_plan
+    from flapnav.world import load_world
+
+    plan = replace(mission_plan(load_world("hover"), FlightOptions(sense=True)), depth_carried=True)
+    mission = Mission(plan)
+    rest = np.array([0.0, 0.0, plan.rest_stroke_plane_m - plan.stroke_plane_offset_m])
+    position, dt, t = rest.copy(), 0.002, 0.0
+    marks, entered = [], None
+    while t < 20.0 and mission.phase not in (Phase.GROUND_SEARCH, Phase.HOVER):
+        reference = mission.update(t, position)
+        position = reference.position_m.copy()  # a perfect follower
+        if mission.phase == Phase.REFERENCE:
+            entered = t if entered is None else entered
+            marks.append(mission.reference_clearance_chords(t))
+        t += dt
+    heights = np.array([h for h in marks if h > 0])
+    bottom = plan.clearance_m / plan.chord_m
+    assert np.all(np.isclose(heights, bottom, atol=0.01))
+    settle, hold = plan.terrain.settle_s, plan.terrain.reference_s
+    assert heights.size * dt == pytest.approx(hold - settle, abs=0.01)
+    assert len(marks) * dt == pytest.approx(hold, abs=0.01)

@@ -40,7 +40,7 @@ from flapnav.flight.perception_params import (
     check_perception,
     write_perception,
 )
-from flapnav.flight.reference import FlightReference
+from flapnav.flight.reference import CarriedDepth, FlightReference
 from flapnav.flight.software import FLIGHT_COLUMNS, FlightSoftware
 from flapnav.frames import MotorCommand, SensorFrame
 from flapnav.logs import LogWriter, write_json_atomic
@@ -105,6 +105,9 @@ class FlightOptions:
     progress: bool = False  # a progress line on stderr (simulated seconds) while flying
     # points (x, y, m) the robot felt on earlier flights in this world: its map to start from
     felt_m: tuple[tuple[float, float], ...] = ()
+    # the depth gain an earlier flight of this robot referenced: this one references only
+    # its current scales, at the mission clearance over the pad
+    carried_depth: CarriedDepth | None = None
     perception: PerceptionParams = field(default_factory=PerceptionParams)
 
     def __post_init__(self) -> None:
@@ -114,6 +117,18 @@ class FlightOptions:
             felt = np.asarray(self.felt_m, dtype=float).reshape(-1, 2)
         except (TypeError, ValueError):
             felt = None
+        carried = self.carried_depth
+        if carried is not None and not (
+            isinstance(carried, CarriedDepth)
+            and len(carried.depth_gain) == 2
+            and all(math.isfinite(k) and k > 0.0 for k in carried.depth_gain)
+            and carried.wingbeats > 0
+        ):
+            raise ConfigError(
+                "FlightOptions",
+                "carried_depth",
+                f"must be a CarriedDepth with two positive gains, not {carried!r}",
+            )
         if felt is None or not np.isfinite(felt).all():
             raise ConfigError(
                 "FlightOptions", "felt_m", f"must be (x, y) points in m, not {self.felt_m!r}"
@@ -136,6 +151,7 @@ class FlightResult:
     metrics: dict
     out_dir: Path
     log: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
+    carried_depth: CarriedDepth | None = None  # what the flight's reference carries on
 
 
 def mission_plan(world: World, options: FlightOptions) -> MissionPlan:
@@ -167,7 +183,11 @@ def mission_plan(world: World, options: FlightOptions) -> MissionPlan:
     route = tuple(tuple(p) for p in mission.route_m())
     # given only a goal, the robot finds its own way around what it feels
     return MissionPlan(
-        route, replan=options.sense and len(route) == 2, felt_m=options.felt_m, **geometry
+        route,
+        replan=options.sense and len(route) == 2,
+        felt_m=options.felt_m,
+        depth_carried=options.sense and options.carried_depth is not None,
+        **geometry,
     )
 
 
@@ -196,7 +216,9 @@ def fly(
         perception = Perception(
             ground,
             bounds,
-            reference=FlightReference(ground, bounds, options.perception.reference),
+            reference=FlightReference(
+                ground, bounds, options.perception.reference, options.carried_depth
+            ),
             flight_model=None if options.in_flight_model else FlightModel.none(),
             direction_model=DirectionModel.default(),
             params=options.perception,
@@ -278,7 +300,8 @@ def fly(
     write_json_atomic(out_dir / "metrics.json", metrics)  # last: its presence means complete
     if failure is not None:
         raise failure
-    return FlightResult(status, metrics, out_dir, columns)
+    carried = None if perception is None else CarriedDepth.of(perception.reference)
+    return FlightResult(status, metrics, out_dir, columns, carried)
 
 
 class _FlightProgress:
@@ -356,7 +379,9 @@ def fly_many(
 ) -> list[FlightResult]:
     """Several flights in one world (seeds seed, seed+1, ...), each in out_dir/flight-K/, each
     starting from the map of the ones before (their obstacle points: a robot given only a
-    goal plans its route around them); their merged map (map.json), its figure
+    goal plans its route around them) and from the depth gain the first one referenced (so
+    each later one references only its current scales, at its lower hover); their merged
+    map (map.json), its figure
     (merged_map.png), each flight's time and strikes (metrics.json), the world and the
     perception parameters flown in out_dir."""
     from dataclasses import replace as _replace
@@ -366,7 +391,13 @@ def fly_many(
     results, maps = [], []
     for k in range(flights):
         felt = tuple((o["x"], o["y"]) for m in maps for o in m["obstacles"])
-        flight_options = _replace(options, seed=options.seed + k, felt_m=options.felt_m + felt)
+        carried = next((r.carried_depth for r in reversed(results) if r.carried_depth), None)
+        flight_options = _replace(
+            options,
+            seed=options.seed + k,
+            felt_m=options.felt_m + felt,
+            carried_depth=carried or options.carried_depth,
+        )
         results.append(fly(world, out_dir / f"flight-{k}", flight_options, params))
         maps.append(json.loads((results[-1].out_dir / "map.json").read_text()))
         if results[-1].status == Status.INTERRUPTED:

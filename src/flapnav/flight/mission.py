@@ -86,6 +86,9 @@ class MissionPlan:
     replan: bool = False
     planner: PlannerParams = field(default_factory=PlannerParams)
     felt_m: tuple[tuple[float, float], ...] = ()  # points felt before this flight (its map)
+    # an earlier flight's reference fitted the depth gain (the robot's geometry): this one
+    # references only its current scales, at the lower hover (no far-field hover, no descent)
+    depth_carried: bool = False
 
 
 class Mission:
@@ -183,6 +186,12 @@ class Mission:
             return self.terrain.ground_z
         return self._start_ground_z
 
+    def _pad_bottom_z(self) -> float:
+        """Body-origin height of the reference's lower hover: the mission clearance over
+        the take-off pad."""
+        plan = self.plan
+        return self._start_ground_z + plan.clearance_m - plan.stroke_plane_offset_m
+
     def _cruise_z(self) -> float:
         """Body-origin height that puts the stroke plane at the clearance above the ground
         (plus, over a sensed slope, what keeps the landing ring's edge as clear)."""
@@ -210,7 +219,9 @@ class Mission:
             self._enter(Phase.TAKEOFF, t_s)
         tau = t_s - self._t_phase
         if self.phase == Phase.TAKEOFF:
-            if plan.sense_ground:
+            if plan.sense_ground and plan.depth_carried:
+                top = self._pad_bottom_z()  # the reference's lower hover alone
+            elif plan.sense_ground:
                 top = (
                     self._start_ground_z
                     + plan.terrain.search_clearance_chords * plan.chord_m
@@ -224,12 +235,14 @@ class Mission:
             if climbed and tau > 0.5:
                 self.terrain.reset_reference(top)
                 self._enter(Phase.REFERENCE if plan.sense_ground else Phase.HOVER, t_s)
+                if plan.depth_carried:
+                    self._t_bottom = t_s  # already at the clearance: no descent to it
             return self._reference(self._hold_xy, z, vz=vz)
         if self.phase == Phase.REFERENCE:
             # hover out of ground effect, descend to the clearance over the pad, hover there
             if tau < plan.terrain.reference_s:
                 return self._reference(self._hold_xy, self.terrain.reference_z(dt, -math.inf))
-            bottom = self._start_ground_z + plan.clearance_m - plan.stroke_plane_offset_m
+            bottom = self._pad_bottom_z()
             if self._t_bottom is None:
                 z = self.terrain.descend(dt, plan.terrain.reference_descent_m_s, bottom)
                 if z <= bottom:
@@ -373,7 +386,8 @@ class Mission:
 
     def reference_clearance_chords(self, t_s: float) -> float:
         """The stroke plane's known clearance while the robot references its calibrations
-        (c̄): in the REFERENCE phase's two hovers once settled, over the take-off pad whose
+        (c̄): in the REFERENCE phase's two hovers once settled (the lower one alone where
+        the depth gain is carried), over the take-off pad whose
         height it knows from standing on it, at the estimated height; 0 in the rest of the
         REFERENCE phase (the climb's transient, the descent between the hovers, whose inflow
         loads the wings: neither referenced nor sensed); NaN outside it (sensing)."""

@@ -12,13 +12,34 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from flapnav.flight.calibration import FIT_CLEARANCE_CHORDS, GroundCalibration, WallBounds
 from flapnav.flight.perception_params import ReferenceParams
 from flapnav.flight.wingbeat import HalfStroke, Wing, WingbeatStats
+
+
+@dataclass(frozen=True)
+class CarriedDepth:
+    """A depth gain k per wing (left, right) fitted by an earlier flight's reference of
+    ``wingbeats`` wingbeats."""
+
+    depth_gain: tuple[float, float]
+    wingbeats: int
+
+    @classmethod
+    def of(cls, reference: FlightReference) -> CarriedDepth | None:
+        """What ``reference`` carries to the next flight: the depth gain it fitted, or the
+        one it was carried itself (a lower hover alone does not measure it); None before it
+        has a wingbeat."""
+        if reference.carried is not None:
+            return reference.carried
+        if reference.wingbeats == 0:
+            return None
+        left, right = (float(k) for k in reference.depth_gain)
+        return cls((left, right), reference.wingbeats)
 
 
 class FlightReference:
@@ -28,17 +49,22 @@ class FlightReference:
     ``prior_wingbeats`` wingbeats at 3.3 c̄, so that a reference made far from the ground
     alone gives k = 1; k is held within [``min_depth_gain``, ``max_depth_gain``]
     (:class:`~flapnav.flight.perception_params.ReferenceParams`). Each half-stroke's scale
-    is against the stand's free half-stroke current at that clearance."""
+    is against the stand's free half-stroke current at that clearance. ``carried``: the
+    depth gain an earlier flight of this robot fitted (the wings' ground effect is the
+    robot's geometry), the prior in place of k = 1, worth that flight's reference
+    wingbeats; the scales (current level, which drifts) are fitted afresh."""
 
     def __init__(
         self,
         ground: GroundCalibration,
         bounds: WallBounds,
         params: ReferenceParams | None = None,
+        carried: CarriedDepth | None = None,
     ) -> None:
         self.ground = ground
         self.bounds = bounds
         self.params = params or ReferenceParams()
+        self.carried = carried
         self._far = max(ground.clearances_chords)
         # per wing: normal equations of i = a·c_far − b·(c_far − c(h)) (a = s, b = s·k)
         self._normal = np.zeros((2, 2, 2))
@@ -71,11 +97,16 @@ class FlightReference:
         self._solve()
 
     def _solve(self) -> None:
+        carried = self.carried
         for w in range(2):
-            # the prior b = a (k = 1), weighted as prior_wingbeats wingbeats at 3.3 c̄
+            # the prior b = k·a (k = 1, or carried), weighted as that many wingbeats at 3.3 c̄
             depth = self._depth_sum[w] / self.wingbeats
-            weight = self.params.prior_wingbeats * depth * depth
-            prior = weight * np.array([[1.0, -1.0], [-1.0, 1.0]])
+            k, wingbeats = (
+                (1.0, self.params.prior_wingbeats)
+                if carried is None
+                else (carried.depth_gain[w], carried.wingbeats)
+            )
+            prior = wingbeats * depth * depth * np.array([[k * k, -k], [-k, 1.0]])
             a, b = np.linalg.solve(self._normal[w] + prior, self._rhs[w])
             self.cycle_scale[w] = a
             low, high = self.params.min_depth_gain, self.params.max_depth_gain
