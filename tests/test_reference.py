@@ -33,14 +33,18 @@ def wingbeat(index: int, volts: float, clearance: float, scale: float, depth: fl
     return WingbeatStats(index, (index + 1) / 34, *wings)
 
 
+def two_hovers(scale: float, depth: float) -> FlightReference:
+    """The protocol's reference: 30 wingbeats at 5.5 c̄, then 30 at 3.3 c̄, at 10.5 V."""
+    reference = FlightReference(GROUND, BOUNDS)
+    for k in range(60):
+        clearance = 5.5 if k < 30 else 3.3
+        reference.add(wingbeat(k, 10.5, clearance, scale, depth), clearance)
+    return reference
+
+
 @pytest.mark.parametrize(("scale", "depth"), [(1.0, 1.0), (0.94, 1.6), (1.05, 0.6)])
 def test_two_hovers_at_known_clearances_recover_scale_and_depth(scale, depth) -> None:
-    reference = FlightReference(GROUND, BOUNDS)
-    k = 0
-    for clearance in (5.5, 3.3):
-        for _ in range(30):
-            reference.add(wingbeat(k, 10.5, clearance, scale, depth), clearance)
-            k += 1
+    reference = two_hovers(scale, depth)
     assert reference.cycle_scale == pytest.approx([scale, scale], rel=0.01)
     assert reference.depth_gain == pytest.approx([depth, depth], rel=0.05)
     # corrected, the robot's wingbeats read as the stand's: the clearance comes out right
@@ -93,12 +97,7 @@ def test_a_carried_depth_gain_and_the_lower_hover_alone_recover_a_drifted_scale(
     two hovers, its current 3 % lower (the scale drifts), referenced at 3.3 c̄ alone."""
     from flapnav.flight.reference import CarriedDepth
 
-    first = FlightReference(GROUND, BOUNDS)
-    k = 0
-    for clearance in (5.5, 3.3):
-        for _ in range(30):
-            first.add(wingbeat(k, 10.5, clearance, scale, depth), clearance)
-            k += 1
+    first = two_hovers(scale, depth)
     carried = CarriedDepth.of(first)
     assert carried.wingbeats == 60
     later = FlightReference(GROUND, BOUNDS, carried=carried)
