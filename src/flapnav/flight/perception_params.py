@@ -189,8 +189,8 @@ class ReferenceParams:
     pad_steady_s: float = 0.3
     # m: held within this, a tenth of a chord
     pad_steady_m: float = 0.003
-    # m: a steady hover this much below an earlier one is the reference's lower hover (the
-    # protocol descends about 2 c̄ = 4 cm; a hover holds within pad_steady_m)
+    # the protocol descends about 2 c̄ (4 cm) to its lower hover; a hover holds within 3 mm
+    # m: a steady hover this much below an earlier one is the reference's lower hover
     pad_descent_m: float = 0.01
     # V: below this drive the motors are off and the robot rests on its gear
     pad_drive_off_v: float = 0.5
