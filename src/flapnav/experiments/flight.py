@@ -389,16 +389,14 @@ def fly_many(
     options = options or FlightOptions()
     out_dir = claim_output_dir(out_dir, "flights")
     results, maps = [], []
+    carried = options.carried_depth
     for k in range(flights):
         felt = tuple((o["x"], o["y"]) for m in maps for o in m["obstacles"])
-        carried = next((r.carried_depth for r in reversed(results) if r.carried_depth), None)
         flight_options = _replace(
-            options,
-            seed=options.seed + k,
-            felt_m=options.felt_m + felt,
-            carried_depth=carried or options.carried_depth,
+            options, seed=options.seed + k, felt_m=options.felt_m + felt, carried_depth=carried
         )
         results.append(fly(world, out_dir / f"flight-{k}", flight_options, params))
+        carried = results[-1].carried_depth or carried  # a flight that referenced nothing
         maps.append(json.loads((results[-1].out_dir / "map.json").read_text()))
         if results[-1].status == Status.INTERRUPTED:
             break  # a stop request ends the whole command, not just this flight
